@@ -50,7 +50,9 @@ mod tests {
         assert!(names.len() >= 6, "expected the six crates, found {names:?}");
         let missing: Vec<_> = names
             .iter()
-            .filter(|n| !arch.lines().any(|l| l.starts_with("### ") && l.contains(&format!("crates/{n}"))))
+            .filter(|n| {
+                !arch.lines().any(|l| l.starts_with("### ") && l.contains(&format!("crates/{n}")))
+            })
             .collect();
         assert!(missing.is_empty(), "crates without a `### crates/<name>` section: {missing:?}");
     }

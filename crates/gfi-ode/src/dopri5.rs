@@ -7,6 +7,10 @@
 //! way, the step sequence, the counters and the final state are bit-identical to Hairer's code
 //! (checked against SciPy 1.17.1's C translation of it on x86-64 Linux).
 
+// Times are compared exactly on purpose: a step ends exactly at t_end, and an output or event
+// time equal to a step end takes the step's own state.
+#![allow(clippy::float_cmp)]
+
 use crate::error::OdeError;
 use crate::observe::{Control, Dense, Observer, Step};
 use crate::state::{State, first_non_finite};
@@ -440,7 +444,7 @@ impl<S: State> Dopri5<S> {
                 facold = err.max(1.0e-4);
                 self.stats.naccpt += 1;
                 if stiff_mode != StiffnessMode::Off
-                    && (self.stats.naccpt % nstiff == 0 || iasti > 0)
+                    && (self.stats.naccpt.is_multiple_of(nstiff) || iasti > 0)
                 {
                     let (stnum, stden) = self.stiffness_sums();
                     if stden > 0.0 {
@@ -549,7 +553,8 @@ impl<S: State> Dopri5<S> {
             dnf += a * a;
             dny += b * b;
         }
-        let mut h = if dnf <= 1.0e-10 || dny <= 1.0e-10 { 1.0e-6 } else { (dny / dnf).sqrt() * 0.01 };
+        let mut h =
+            if dnf <= 1.0e-10 || dny <= 1.0e-10 { 1.0e-6 } else { (dny / dnf).sqrt() * 0.01 };
         h = h.min(hmax);
         h = h.abs() * posneg;
         {
@@ -650,7 +655,8 @@ impl<S: State> Dopri5<S> {
             );
             let y1 = self.y1.as_mut_slice();
             for i in 0..n {
-                y1[i] = y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
+                y1[i] = y[i]
+                    + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
             }
         }
         system.rhs(xph, &self.y1, &mut self.k7);
@@ -673,7 +679,8 @@ impl<S: State> Dopri5<S> {
         let n = y.len();
         let mut err = 0.0;
         for i in 0..n {
-            let e = (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]) * h;
+            let e =
+                (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]) * h;
             let sk = atol.at(i) + rtol.at(i) * y[i].abs().max(y1[i].abs());
             let q = e / sk;
             err += q * q;
@@ -709,10 +716,16 @@ impl<S: State> Dopri5<S> {
             self.k1.as_slice(),
         );
         let [c1, c2, c3, c4, c5] = &mut self.dense.cont;
-        let (c1, c2, c3, c4, c5) =
-            (c1.as_mut_slice(), c2.as_mut_slice(), c3.as_mut_slice(), c4.as_mut_slice(), c5.as_mut_slice());
+        let (c1, c2, c3, c4, c5) = (
+            c1.as_mut_slice(),
+            c2.as_mut_slice(),
+            c3.as_mut_slice(),
+            c4.as_mut_slice(),
+            c5.as_mut_slice(),
+        );
         for i in 0..yold.len() {
-            c5[i] = h * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i] + D7 * k7[i]);
+            c5[i] =
+                h * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i] + D7 * k7[i]);
             let ydiff = ynew[i] - yold[i];
             let bspl = h * k1[i] - ydiff;
             c1[i] = yold[i];

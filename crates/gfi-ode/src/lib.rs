@@ -43,7 +43,9 @@ mod state;
 
 pub use dopri5::{Dopri5, Dopri5Options, OdeSystem, Outcome, Stats, StiffnessMode, Tolerance};
 pub use error::OdeError;
-pub use newton::{Damping, NewtonExit, NewtonOptions, NewtonSolution, NewtonStats, NonlinearSystem};
+pub use newton::{
+    Damping, NewtonExit, NewtonOptions, NewtonSolution, NewtonStats, NonlinearSystem,
+};
 pub use observe::{
     Control, Dense, Direction, EventAction, EventFunctions, EventLocator, Observer, OutputAt, Step,
 };

@@ -115,7 +115,7 @@ impl NewtonOptions {
         if !(self.lambda_min > 0.0 && self.lambda_min < 1.0) {
             return bad("lambda_min", self.lambda_min, "must lie in (0, 1)");
         }
-        if !(self.divergence_limit > 0.0) {
+        if self.divergence_limit.is_nan() || self.divergence_limit <= 0.0 {
             return bad("divergence_limit", self.divergence_limit, "must be > 0");
         }
         Ok(())

@@ -3,6 +3,10 @@
 //! An [`Observer`] sees every accepted step (Hairer's SOLOUT) and may stop the solve. Dense
 //! output never changes the step sequence: it only reads the coefficients of the step just taken.
 
+// Times are compared exactly on purpose: a step ends exactly at t_end, and an output or event
+// time equal to a step end takes the step's own state.
+#![allow(clippy::float_cmp)]
+
 use crate::error::OdeError;
 use crate::state::State;
 

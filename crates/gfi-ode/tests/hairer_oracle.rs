@@ -1,5 +1,7 @@
 //! Acceptance against Hairer's DOPRI5 as run by SciPy 1.17.1 (`fixtures/ode_oracle.json`) and
 //! against the values printed by Hairer's own driver `dr_dop5.f`.
+// Bitwise comparisons against oracle values are the point of these tests.
+#![allow(clippy::float_cmp, clippy::excessive_precision)]
 
 mod common;
 
@@ -16,8 +18,9 @@ fn within_printed_digits(got: f64, printed: f64) -> bool {
 }
 
 type Rhs = fn(f64, &[f64], &mut [f64]);
+type Problem = (Box<dyn Fn(f64, &[f64], &mut [f64])>, f64, f64, Vec<f64>);
 
-fn problem(name: &str) -> (Box<dyn Fn(f64, &[f64], &mut [f64])>, f64, f64, Vec<f64>) {
+fn problem(name: &str) -> Problem {
     match name {
         "arenstorf" => (Box::new(arenstorf as Rhs), 0.0, ARENSTORF_T, ARENSTORF_Y0.to_vec()),
         "vdp_mu1" => (Box::new(vdp(1.0)), 0.0, 20.0, vec![2.0, 0.0]),
@@ -110,8 +113,8 @@ fn dense_output_replays_dr_dop5() {
     let template = [0.0; 4];
     let mut naccpt_at: Vec<u64> = Vec::new();
     {
-        let mut obs = OutputAt::new(&times, true, &template, |t, y: &[f64; 4]| got.push((t, *y)))
-            .unwrap();
+        let mut obs =
+            OutputAt::new(&times, true, &template, |t, y: &[f64; 4]| got.push((t, *y))).unwrap();
         let mut y = ARENSTORF_Y0;
         // Count accepted steps at each print point with a second observer.
         struct Acc<'a>(&'a [f64], usize, &'a mut Vec<u64>);
@@ -179,7 +182,8 @@ fn given_first_step_reproduces_dopri5f_with_h0() {
     let s = solver.integrate(&mut rhs, 0.0, &mut y, ARENSTORF_T).unwrap().stats;
     assert_eq!([s.nfcn, s.nstep, s.naccpt, s.nrejct], counts(&anchor["counts"]));
     assert_eq!(s.rhs_evals, 1429, "Hairer's NFCN over-counts the real calls by one here");
-    let want: Vec<f64> = anchor["y"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    let want: Vec<f64> =
+        anchor["y"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
     for c in 0..4 {
         // russell_ode quotes dopri5.f to 16 significant digits.
         assert!((y[c] - want[c]).abs() <= 2e-15 * want[c].abs().max(1e-3), "y{c}");
@@ -217,10 +221,8 @@ fn van_der_pol_mu_1000_stops_as_stiff_at_the_recorded_point() {
 
 #[test]
 fn stiffness_warn_mode_records_and_continues() {
-    let opts = Dopri5Options {
-        stiffness: StiffnessMode::Warn,
-        ..Dopri5Options::with_tolerance(1e-6)
-    };
+    let opts =
+        Dopri5Options { stiffness: StiffnessMode::Warn, ..Dopri5Options::with_tolerance(1e-6) };
     let mut solver = Dopri5::new(opts, &[0.0; 2]).unwrap();
     let mut y = [2.0, 0.0];
     let mut rhs = |t: f64, y: &[f64; 2], dy: &mut [f64; 2]| vdp(1000.0)(t, y, dy);
@@ -233,15 +235,27 @@ fn stiffness_warn_mode_records_and_continues() {
 #[test]
 fn one_step_of_exponential_dense_value_at_half() {
     // y' = y, y(0) = 1, one step h = 1 (max_step = h0 = 1 to the end time 1).
-    let opts = Dopri5Options { h0: Some(1.0), rtol: gfi_ode::Tolerance::Scalar(1.0), atol: gfi_ode::Tolerance::Scalar(1.0), ..Default::default() };
+    let opts = Dopri5Options {
+        h0: Some(1.0),
+        rtol: gfi_ode::Tolerance::Scalar(1.0),
+        atol: gfi_ode::Tolerance::Scalar(1.0),
+        ..Default::default()
+    };
     let mut solver = Dopri5::new(opts, &[0.0; 1]).unwrap();
     let mut y = [1.0];
     let mut vals = Vec::new();
     let times = [0.5];
     let template = [0.0];
-    let mut obs = OutputAt::new(&times, true, &template, |_t, y: &[f64; 1]| vals.push(y[0])).unwrap();
+    let mut obs =
+        OutputAt::new(&times, true, &template, |_t, y: &[f64; 1]| vals.push(y[0])).unwrap();
     let out = solver
-        .solve(&mut |_t: f64, y: &[f64; 1], dy: &mut [f64; 1]| dy[0] = y[0], 0.0, &mut y, 1.0, &mut obs)
+        .solve(
+            &mut |_t: f64, y: &[f64; 1], dy: &mut [f64; 1]| dy[0] = y[0],
+            0.0,
+            &mut y,
+            1.0,
+            &mut obs,
+        )
         .unwrap();
     assert_eq!(out.stats.naccpt, 1);
     assert_eq!(out.stats.nstep, 1);

@@ -1,5 +1,7 @@
 //! The damped Newton solver against `fixtures/newton_oracle.json` (reference implementations in
 //! Python of plain, Armijo and Deuflhard-damped Newton, and MINPACK hybrj), plus closed forms.
+// Bitwise comparisons against oracle values are the point of these tests.
+#![allow(clippy::float_cmp, clippy::excessive_precision)]
 
 mod common;
 
@@ -111,7 +113,8 @@ fn helical_valley_converges_to_known_root() {
             );
         },
     );
-    let s = newton::solve(&mut sys, V::<3>::new(-1.0, 0.0, 0.0), &NewtonOptions::default()).unwrap();
+    let s =
+        newton::solve(&mut sys, V::<3>::new(-1.0, 0.0, 0.0), &NewtonOptions::default()).unwrap();
     let (it, _) = iters(&o["nleq_newton"]);
     assert!(s.stats.iterations <= it, "{:?}", s.stats);
     assert!((s.x - V::<3>::new(1.0, 0.0, 0.0)).norm() < 1e-12);
@@ -134,8 +137,22 @@ fn powell_singular_converges_linearly_and_stops_on_the_step_test() {
             let a = x[1] - 2.0 * x[2];
             let b = x[0] - x[3];
             *j = M::<4>::new(
-                1.0, 10.0, 0.0, 0.0, 0.0, 0.0, s5, -s5, 0.0, 2.0 * a, -4.0 * a, 0.0,
-                2.0 * s10 * b, 0.0, 0.0, -2.0 * s10 * b,
+                1.0,
+                10.0,
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+                s5,
+                -s5,
+                0.0,
+                2.0 * a,
+                -4.0 * a,
+                0.0,
+                2.0 * s10 * b,
+                0.0,
+                0.0,
+                -2.0 * s10 * b,
             );
         },
     );

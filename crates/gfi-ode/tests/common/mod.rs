@@ -1,6 +1,6 @@
 //! Test problems written exactly as the oracle script writes them (squares as products, r³ as
 //! r²·√r²), and the fixture loader.
-#![allow(dead_code, unreachable_pub)]
+#![allow(dead_code, unreachable_pub, clippy::excessive_precision)]
 
 use std::path::PathBuf;
 

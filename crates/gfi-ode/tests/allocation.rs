@@ -1,0 +1,148 @@
+//! A counting global allocator: solves on fixed-size states allocate nothing, solves on
+//! runtime-sized states allocate nothing after the solver is built, Newton on fixed sizes
+//! allocates nothing.
+//!
+//! This file holds one test only, so no other test thread allocates while it counts.
+// Bitwise comparisons against oracle values are the point of these tests.
+#![allow(clippy::float_cmp, clippy::excessive_precision)]
+#![allow(unsafe_code)] // a GlobalAlloc impl is unsafe by definition; it only forwards to System.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use gfi_ode::newton::{self, FnSystemWithJacobian};
+use gfi_ode::{
+    Direction, Dopri5, Dopri5Options, EventAction, EventFunctions, EventLocator, NewtonOptions,
+    OutputAt,
+};
+use nalgebra::{SMatrix, SVector};
+
+struct Counting;
+static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+
+// SAFETY: every call forwards unchanged to the system allocator.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn count<R>(f: impl FnOnce() -> R) -> (R, u64) {
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let r = f();
+    (r, ALLOCATIONS.load(Ordering::SeqCst) - before)
+}
+
+fn lorenz96<const N: usize>(_t: f64, x: &[f64], d: &mut [f64]) {
+    for i in 0..N {
+        let ip1 = (i + 1) % N;
+        let im1 = (i + N - 1) % N;
+        let im2 = (i + N - 2) % N;
+        d[i] = (x[ip1] - x[im2]) * x[im1] - x[i] + 8.0;
+    }
+}
+
+struct Zero;
+impl EventFunctions<[f64; 40], 1> for Zero {
+    fn eval(&mut self, _t: f64, y: &[f64; 40], g: &mut [f64; 1]) {
+        g[0] = y[0] - 8.0;
+    }
+    fn on_event(&mut self, _i: usize, _t: f64, _y: &[f64; 40]) -> EventAction {
+        EventAction::Continue
+    }
+}
+
+#[test]
+fn solves_do_not_allocate() {
+    // The counter works: a Vec allocates.
+    let (v, n) = count(|| vec![0.0_f64; 3]);
+    assert_eq!((v.len(), n), (3, 1));
+
+    let mut y0 = [8.0; 40];
+    y0[19] += 0.01;
+
+    // Fixed size: building and solving allocate nothing.
+    let (_, n) = count(|| {
+        let mut s = Dopri5::new(Dopri5Options::with_tolerance(1e-6), &[0.0; 40]).unwrap();
+        let mut y = y0;
+        let out = s
+            .integrate(
+                &mut |t, y: &[f64; 40], d: &mut [f64; 40]| lorenz96::<40>(t, y, d),
+                0.0,
+                &mut y,
+                5.0,
+            )
+            .unwrap();
+        assert!(out.stats.naccpt > 100);
+    });
+    assert_eq!(n, 0, "fixed-size build + solve allocated {n} times");
+
+    // Fixed size with dense output at 100 times and an event locator.
+    let times: Vec<f64> = (1..=100).map(|i| i as f64 * 0.05).collect();
+    let tpl = [0.0; 40];
+    let mut sum = 0.0;
+    let (_, n) = count(|| {
+        let mut s = Dopri5::new(Dopri5Options::with_tolerance(1e-6), &tpl).unwrap();
+        let mut out = OutputAt::new(&times, true, &tpl, |_t, y: &[f64; 40]| sum += y[0]).unwrap();
+        let mut ev = EventLocator::new(Zero, [Direction::Either], 1e-10, &tpl).unwrap();
+        let mut both = (&mut ev, &mut out);
+        let mut y = y0;
+        s.solve(
+            &mut |t, y: &[f64; 40], d: &mut [f64; 40]| lorenz96::<40>(t, y, d),
+            0.0,
+            &mut y,
+            5.0,
+            &mut both,
+        )
+        .unwrap();
+        assert!(ev.count() > 0);
+        assert_eq!(out.emitted(), 100);
+    });
+    assert_eq!(n, 0, "fixed-size solve with observers allocated {n} times");
+    assert!(sum.is_finite());
+
+    // Runtime size: the solver allocates when built, never while solving.
+    let mut s = Dopri5::new(Dopri5Options::with_tolerance(1e-6), &vec![0.0; 40]).unwrap();
+    let mut y = y0.to_vec();
+    let mut f = |t, y: &Vec<f64>, d: &mut Vec<f64>| lorenz96::<40>(t, y, d);
+    let (_, n) = count(|| {
+        s.integrate(&mut f, 0.0, &mut y, 5.0).unwrap();
+        s.integrate(&mut f, 5.0, &mut y, 0.0).unwrap();
+    });
+    assert_eq!(n, 0, "runtime-sized solves allocated {n} times");
+
+    // Newton on a fixed size.
+    let (_, n) = count(|| {
+        let mut sys = FnSystemWithJacobian(
+            |x: &SVector<f64, 2>, f: &mut SVector<f64, 2>| {
+                f[0] = 1e4 * x[0] * x[1] - 1.0;
+                f[1] = (-x[0]).exp() + (-x[1]).exp() - 1.0001;
+            },
+            |x: &SVector<f64, 2>, j: &mut SMatrix<f64, 2, 2>| {
+                *j = SMatrix::<f64, 2, 2>::new(
+                    1e4 * x[1],
+                    1e4 * x[0],
+                    -(-x[0]).exp(),
+                    -(-x[1]).exp(),
+                );
+            },
+        );
+        newton::solve(&mut sys, SVector::<f64, 2>::new(0.0, 1.0), &NewtonOptions::default())
+            .unwrap()
+    });
+    assert_eq!(n, 0, "fixed-size Newton allocated {n} times");
+}
