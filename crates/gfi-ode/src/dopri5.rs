@@ -590,24 +590,33 @@ impl<S: State> Dopri5<S> {
     fn stages<F: OdeSystem<S>>(&mut self, system: &mut F, x: f64, h: f64) -> f64 {
         let n = self.y.dim();
         {
-            let (y, k1, y1) = (self.y.as_slice(), self.k1.as_slice(), self.y1.as_mut_slice());
+            let (y, k1, y1) = (
+                &self.y.as_slice()[..n],
+                &self.k1.as_slice()[..n],
+                &mut self.y1.as_mut_slice()[..n],
+            );
             for i in 0..n {
                 y1[i] = y[i] + h * A21 * k1[i];
             }
         }
         system.rhs(x + C2 * h, &self.y1, &mut self.k2);
         {
-            let (y, k1, k2) = (self.y.as_slice(), self.k1.as_slice(), self.k2.as_slice());
-            let y1 = self.y1.as_mut_slice();
+            let (y, k1, k2) =
+                (&self.y.as_slice()[..n], &self.k1.as_slice()[..n], &self.k2.as_slice()[..n]);
+            let y1 = &mut self.y1.as_mut_slice()[..n];
             for i in 0..n {
                 y1[i] = y[i] + h * (A31 * k1[i] + A32 * k2[i]);
             }
         }
         system.rhs(x + C3 * h, &self.y1, &mut self.k3);
         {
-            let (y, k1, k2, k3) =
-                (self.y.as_slice(), self.k1.as_slice(), self.k2.as_slice(), self.k3.as_slice());
-            let y1 = self.y1.as_mut_slice();
+            let (y, k1, k2, k3) = (
+                &self.y.as_slice()[..n],
+                &self.k1.as_slice()[..n],
+                &self.k2.as_slice()[..n],
+                &self.k3.as_slice()[..n],
+            );
+            let y1 = &mut self.y1.as_mut_slice()[..n];
             for i in 0..n {
                 y1[i] = y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i]);
             }
@@ -615,13 +624,13 @@ impl<S: State> Dopri5<S> {
         system.rhs(x + C4 * h, &self.y1, &mut self.k4);
         {
             let (y, k1, k2, k3, k4) = (
-                self.y.as_slice(),
-                self.k1.as_slice(),
-                self.k2.as_slice(),
-                self.k3.as_slice(),
-                self.k4.as_slice(),
+                &self.y.as_slice()[..n],
+                &self.k1.as_slice()[..n],
+                &self.k2.as_slice()[..n],
+                &self.k3.as_slice()[..n],
+                &self.k4.as_slice()[..n],
             );
-            let y1 = self.y1.as_mut_slice();
+            let y1 = &mut self.y1.as_mut_slice()[..n];
             for i in 0..n {
                 y1[i] = y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i]);
             }
@@ -629,14 +638,14 @@ impl<S: State> Dopri5<S> {
         system.rhs(x + C5 * h, &self.y1, &mut self.k5);
         {
             let (y, k1, k2, k3, k4, k5) = (
-                self.y.as_slice(),
-                self.k1.as_slice(),
-                self.k2.as_slice(),
-                self.k3.as_slice(),
-                self.k4.as_slice(),
-                self.k5.as_slice(),
+                &self.y.as_slice()[..n],
+                &self.k1.as_slice()[..n],
+                &self.k2.as_slice()[..n],
+                &self.k3.as_slice()[..n],
+                &self.k4.as_slice()[..n],
+                &self.k5.as_slice()[..n],
             );
-            let ysti = self.ysti.as_mut_slice();
+            let ysti = &mut self.ysti.as_mut_slice()[..n];
             for i in 0..n {
                 ysti[i] = y[i]
                     + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
@@ -646,14 +655,14 @@ impl<S: State> Dopri5<S> {
         system.rhs(xph, &self.ysti, &mut self.k6);
         {
             let (y, k1, k3, k4, k5, k6) = (
-                self.y.as_slice(),
-                self.k1.as_slice(),
-                self.k3.as_slice(),
-                self.k4.as_slice(),
-                self.k5.as_slice(),
-                self.k6.as_slice(),
+                &self.y.as_slice()[..n],
+                &self.k1.as_slice()[..n],
+                &self.k3.as_slice()[..n],
+                &self.k4.as_slice()[..n],
+                &self.k5.as_slice()[..n],
+                &self.k6.as_slice()[..n],
             );
-            let y1 = self.y1.as_mut_slice();
+            let y1 = &mut self.y1.as_mut_slice()[..n];
             for i in 0..n {
                 y1[i] = y[i]
                     + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
@@ -666,24 +675,35 @@ impl<S: State> Dopri5<S> {
     /// The RMS error norm of the embedded estimate, scaled by atol + rtol·max(|y|, |y1|).
     #[inline(always)]
     fn error_norm(&self, h: f64) -> f64 {
-        let (rtol, atol) = (&self.options.rtol, &self.options.atol);
-        let (y, y1) = (self.y.as_slice(), self.y1.as_slice());
+        let n = self.y.dim();
+        let (y, y1) = (&self.y.as_slice()[..n], &self.y1.as_slice()[..n]);
         let (k1, k3, k4, k5, k6, k7) = (
-            self.k1.as_slice(),
-            self.k3.as_slice(),
-            self.k4.as_slice(),
-            self.k5.as_slice(),
-            self.k6.as_slice(),
-            self.k7.as_slice(),
+            &self.k1.as_slice()[..n],
+            &self.k3.as_slice()[..n],
+            &self.k4.as_slice()[..n],
+            &self.k5.as_slice()[..n],
+            &self.k6.as_slice()[..n],
+            &self.k7.as_slice()[..n],
         );
-        let n = y.len();
+        let e = |i: usize| {
+            (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]) * h
+        };
         let mut err = 0.0;
-        for i in 0..n {
-            let e =
-                (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]) * h;
-            let sk = atol.at(i) + rtol.at(i) * y[i].abs().max(y1[i].abs());
-            let q = e / sk;
-            err += q * q;
+        match (&self.options.rtol, &self.options.atol) {
+            (Tolerance::Scalar(rtol), Tolerance::Scalar(atol)) => {
+                for i in 0..n {
+                    let sk = atol + rtol * y[i].abs().max(y1[i].abs());
+                    let q = e(i) / sk;
+                    err += q * q;
+                }
+            }
+            (rtol, atol) => {
+                for i in 0..n {
+                    let sk = atol.at(i) + rtol.at(i) * y[i].abs().max(y1[i].abs());
+                    let q = e(i) / sk;
+                    err += q * q;
+                }
+            }
         }
         (err / n as f64).sqrt()
     }
