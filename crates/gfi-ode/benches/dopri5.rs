@@ -15,7 +15,7 @@ use ode_solvers::{DVector, SVector, System};
 const AMU: f64 = 0.012277471;
 const AMUP: f64 = 1.0 - AMU;
 const AREN_Y0: [f64; 4] = [0.994, 0.0, 0.0, -2.001_585_106_379_082_5];
-const AREN_T: f64 = 17.065_216_560_157_962;
+const AREN_T: f64 = 17.065_216_560_157_964;
 
 #[inline(always)]
 fn arenstorf(y: &[f64], dy: &mut [f64]) {
