@@ -1,0 +1,71 @@
+//! A counting global allocator: evaluating a schedule and the forward kinematics allocates
+//! nothing. One test in this file, so no other test thread allocates while it counts.
+#![allow(unsafe_code)] // a GlobalAlloc impl is unsafe by definition; it only forwards to System.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use puma_rccl::{Interpolation, PlanarArm, VelocitySchedule, puma560, puma760};
+
+struct Counting;
+static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+
+// SAFETY: every call forwards unchanged to the system allocator.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn count<R>(f: impl FnOnce() -> R) -> (R, u64) {
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let r = f();
+    (r, ALLOCATIONS.load(Ordering::SeqCst) - before)
+}
+
+#[test]
+fn evaluation_does_not_allocate() {
+    let (v, n) = count(|| vec![0u8; 4]);
+    assert_eq!((v.len(), n), (4, 1), "the counter works");
+
+    let v = [1.0, -0.5, 2.0, 2.5, -1.0, 1.5, 0.3, 0.8, -1.2, 2.0, 1.0, -0.4];
+    let schedules: Vec<VelocitySchedule> = [
+        Interpolation::PiecewiseConstant,
+        Interpolation::Cubic { tau: 0.05 },
+        Interpolation::Quintic { tau: 0.05 },
+    ]
+    .into_iter()
+    .map(|i| VelocitySchedule::paper_default(&[0.5, -0.2], &v, i).unwrap())
+    .collect();
+    let (arm560, arm760) = (puma560(), puma760());
+    let planar = PlanarArm { shoulder_height: 1.5, upper_arm: 0.65, forearm: 0.8 };
+    let (sum, n) = count(|| {
+        let mut sum = 0.0;
+        let (mut q, mut qd, mut qdd) = ([0.0; 2], [0.0; 2], [0.0; 2]);
+        for s in &schedules {
+            for i in 0..200 {
+                let t = -0.1 + i as f64 * 0.007;
+                s.state_into(t, &mut q, &mut qd, &mut qdd).unwrap();
+                let full = [0.0, q[0], q[1], 0.0, 0.3, 0.0];
+                let fd = [0.0, qd[0], qd[1], 0.0, 0.0, 0.0];
+                let fdd = [0.0, qdd[0], qdd[1], 0.0, 0.0, 0.0];
+                sum += arm560.tool_state(&full, &fd, &fdd).unwrap().position.x;
+                sum += arm760.planar_tool_state(0.0, &full, &fd, &fdd).unwrap().angle;
+                sum += planar.hand([0.0, q[0], q[1]], [0.0, qd[0], qd[1]], [0.0; 3]).position[2];
+                sum += s.discrete_effort();
+            }
+        }
+        sum
+    });
+    assert!(sum.is_finite());
+    assert_eq!(n, 0, "evaluation allocated {n} times");
+}
