@@ -1,9 +1,60 @@
-//! Guided Table Fill In (GFI): the learner of Schneider & Brown's "Efficient Search for Robot
-//! Skill Learning".
+//! `gfi-core`: Guided Table Fill In (GFI), the learner of Schneider & Brown's "Efficient Search
+//! for Robot Skill Learning", with its two baselines and crash-safe, bit-reproducible state.
 //!
-//! This crate will own the table of entries (action, result, effort, goodness), goodness,
-//! goal choice with automatic range expansion, candidate generation, Moore's
-//! probability-of-success screen, the random fill-in baseline and persistence. It knows no
-//! physics: anything that executes an action and reports a result and an effort is a plant.
+//! It knows no physics. A [`Plant`] executes an action in R^M and reports a task result in R^N
+//! and an effort; the learner fills a [`Table`] of entries (p_act, p_res, p_eff, p_good) so that
+//! every goal in a desired region is reached with little effort.
 //!
-//! Status: not built yet (see the issue "gfi-core: the Guided Table Fill In learner").
+//! One iteration of GFI (the paper's Fig. 2): goodness is kept up to date incrementally (step
+//! 2); a goal is drawn uniformly or by Automatic Range Expansion ([`GoalChoice`], step 3);
+//! candidates are random modifications of the lowest-penalty entry for the goal and affine
+//! combinations of n + 1 good entries whose predicted result is the goal (step 4); each is scored
+//! by Moore's probability of success with effort as an extra dimension ([`screen`], step 5); the
+//! best is executed and stored (step 6). [`Method::Moore`] and [`Method::Rfi`] are the paper's
+//! two comparisons.
+//!
+//! ```
+//! use gfi_core::{ActionBounds, Learner, LearnerConfig, Method, GfiConfig, Outcome, Plant,
+//!                PlantFailure, Region, query};
+//! // A redundant linear plant: result = a0 + a1, effort = a0² + a1².
+//! struct Sum;
+//! impl Plant<1, 2> for Sum {
+//!     fn bounds(&self) -> ActionBounds { ActionBounds::uniform(2, -10.0, 10.0) }
+//!     fn execute(&mut self, a: &[f64; 2]) -> Result<Outcome<1>, PlantFailure> {
+//!         Ok(Outcome { result: [a[0] + a[1]], effort: a[0] * a[0] + a[1] * a[1] })
+//!     }
+//! }
+//! let config = LearnerConfig::new(Method::Gfi(GfiConfig::default()),
+//!                                 Region::new(vec![0.0], vec![10.0]), 7);
+//! let mut learner = Learner::<1, 2>::new(config, Sum.bounds())?;
+//! learner.seed(&mut Sum, &[[1.0, 0.0], [2.0, 1.0]])?;
+//! learner.run(&mut Sum, 50)?;
+//! let best = query::best_entry(learner.table(), &[5.0], &learner.config().penalty)?;
+//! assert!(best.penalty.is_finite());
+//! # Ok::<(), gfi_core::GfiError>(())
+//! ```
+//!
+//! Every random draw comes from one seed through ChaCha8 streams ([`rng::stream`]); the same
+//! configuration gives the same bits. [`Learner::to_bytes`] / [`Learner::from_bytes`] save and
+//! restore the whole state, with a version and a checksum.
+
+mod error;
+mod goal;
+mod learner;
+mod persist;
+mod plant;
+pub mod query;
+pub mod rng;
+pub mod screen;
+mod table;
+
+pub use error::GfiError;
+pub use goal::{GoalChoice, Region};
+pub use learner::{
+    CombinationWeighting, GfiConfig, Learner, LearnerConfig, Method, MooreConfig, RfiConfig,
+    ScreenConfig, StepReport,
+};
+pub use persist::{FORMAT_VERSION, MAGIC};
+pub use plant::{ActionBounds, Outcome, Plant, PlantFailure};
+pub use query::{Penalty, Performance};
+pub use table::{Entry, Origin, Table};

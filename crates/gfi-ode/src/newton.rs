@@ -207,6 +207,8 @@ fn jacobian<const N: usize, P: NonlinearSystem<N>>(
 struct Lu<const N: usize> {
     lu: SMatrix<f64, N, N>,
     perm: [usize; N],
+    /// +1 or −1: the sign of the row permutation.
+    parity: f64,
 }
 
 /// Factors `j`; a pivot below N·ε·max|J_ij| (or a non-finite one) counts as singular.
@@ -215,6 +217,7 @@ fn factor<const N: usize>(j: SMatrix<f64, N, N>, iteration: u32) -> Result<Lu<N>
     let mut a = j;
     let mut perm: [usize; N] = std::array::from_fn(|i| i);
     let mut smallest = f64::INFINITY;
+    let mut parity = 1.0;
     for k in 0..N {
         let mut p = k;
         for r in k + 1..N {
@@ -230,6 +233,7 @@ fn factor<const N: usize>(j: SMatrix<f64, N, N>, iteration: u32) -> Result<Lu<N>
         if p != k {
             a.swap_rows(p, k);
             perm.swap(p, k);
+            parity = -parity;
         }
         for r in k + 1..N {
             let l = a[(r, k)] / a[(k, k)];
@@ -239,7 +243,7 @@ fn factor<const N: usize>(j: SMatrix<f64, N, N>, iteration: u32) -> Result<Lu<N>
             }
         }
     }
-    Ok(Lu { lu: a, perm })
+    Ok(Lu { lu: a, perm, parity })
 }
 
 /// Solves J·v = −rhs with the factors of J.
@@ -260,6 +264,24 @@ fn solve_lu<const N: usize>(f: &Lu<N>, rhs: &SVector<f64, N>) -> SVector<f64, N>
         v[i] = s / f.lu[(i, i)];
     }
     v
+}
+
+/// Solves the small dense system A·x = b by LU with partial pivoting (on the stack) and returns
+/// x and det(A). A pivot below N·ε·max|A_ij| is [`OdeError::SingularJacobian`] (iteration 0).
+pub fn solve_linear<const N: usize>(
+    a: &SMatrix<f64, N, N>,
+    b: &SVector<f64, N>,
+) -> Result<(SVector<f64, N>, f64), OdeError> {
+    if let Some(v) = a.iter().chain(b.iter()).find(|v| !v.is_finite()) {
+        return Err(OdeError::InvalidOption {
+            name: "matrix entry",
+            value: *v,
+            reason: "must be finite",
+        });
+    }
+    let f = factor(*a, 0)?;
+    let det = (0..N).fold(f.parity, |d, i| d * f.lu[(i, i)]);
+    Ok((solve_lu(&f, &(-b)), det))
 }
 
 /// Solves F(x) = 0 from `x0`.

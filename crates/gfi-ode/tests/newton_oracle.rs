@@ -320,3 +320,21 @@ fn bad_input_gives_typed_errors() {
     let e = newton::solve(&mut powell_badly_scaled(), V::<2>::new(0.0, 1.0), &few).unwrap_err();
     assert!(matches!(e, OdeError::NewtonNotConverged { max_iter: 2, .. }), "{e:?}");
 }
+
+#[test]
+fn small_linear_solves_against_a_hand_computed_system() {
+    // [[2, 1], [1, 3]] x = [3, 5]: x = (4/5, 7/5), det = 5.
+    let a = M::<2>::new(2.0, 1.0, 1.0, 3.0);
+    let (x, det) = newton::solve_linear(&a, &V::<2>::new(3.0, 5.0)).unwrap();
+    assert!((x[0] - 0.8).abs() < 1e-15 && (x[1] - 1.4).abs() < 1e-15);
+    assert!((det - 5.0).abs() < 1e-14);
+    // A row swap flips the sign of the determinant bookkeeping correctly.
+    let b = M::<2>::new(1.0, 3.0, 2.0, 1.0);
+    let (_, det) = newton::solve_linear(&b, &V::<2>::new(5.0, 3.0)).unwrap();
+    assert!((det + 5.0).abs() < 1e-14);
+    assert!(matches!(
+        newton::solve_linear(&M::<2>::new(1.0, 2.0, 2.0, 4.0), &V::<2>::zeros()),
+        Err(OdeError::SingularJacobian { .. })
+    ));
+    assert!(newton::solve_linear(&M::<2>::new(f64::NAN, 0.0, 0.0, 1.0), &V::<2>::zeros()).is_err());
+}

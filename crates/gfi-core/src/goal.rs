@@ -1,0 +1,157 @@
+//! Goal choice (step 3 of the paper's Fig. 2): uniform over a desired region, or Automatic
+//! Range Expansion (goals just beyond the current capability).
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::GfiError;
+use crate::rng::{GfiRng, uniform};
+use crate::table::Table;
+
+/// An axis-aligned box of task space: [lower_k, upper_k] per dimension.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Region {
+    /// Lower corner.
+    pub lower: Vec<f64>,
+    /// Upper corner.
+    pub upper: Vec<f64>,
+}
+
+impl Region {
+    /// An interval (1-d) or box from two corners.
+    pub fn new(lower: Vec<f64>, upper: Vec<f64>) -> Self {
+        Self { lower, upper }
+    }
+
+    /// Checks dimensions, finiteness and lower ≤ upper.
+    pub fn validate(&self, n: usize) -> Result<(), GfiError> {
+        for (what, v) in [("region lower", &self.lower), ("region upper", &self.upper)] {
+            if v.len() != n {
+                return Err(GfiError::DimensionMismatch { what, expected: n, got: v.len() });
+            }
+            if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+                return Err(GfiError::NonFinite { what, index: i, value: v[i] });
+            }
+        }
+        for k in 0..n {
+            if self.lower[k] > self.upper[k] {
+                return Err(GfiError::InvalidConfig {
+                    name: "region lower",
+                    value: self.lower[k],
+                    reason: "must not exceed the upper corner",
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether `p` lies in the region.
+    pub fn contains<const N: usize>(&self, p: &[f64; N]) -> bool {
+        (0..N).all(|k| p[k] >= self.lower[k] && p[k] <= self.upper[k])
+    }
+
+    /// The first component of `p` outside the region, as an error.
+    pub fn check_goal<const N: usize>(&self, p: &[f64; N]) -> Result<(), GfiError> {
+        for k in 0..N {
+            if !p[k].is_finite() {
+                return Err(GfiError::NonFinite { what: "goal", index: k, value: p[k] });
+            }
+            if p[k] < self.lower[k] || p[k] > self.upper[k] {
+                return Err(GfiError::GoalOutOfRange {
+                    index: k,
+                    value: p[k],
+                    lower: self.lower[k],
+                    upper: self.upper[k],
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// How goals are chosen.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum GoalChoice {
+    /// Uniform over the desired region.
+    Uniform,
+    /// Automatic Range Expansion along task dimension `axis`: with r_cur the largest value of
+    /// that component among in-range results, goals are uniform over the region with that
+    /// dimension cut to [lower, min(upper, r_cur + step)], step = `step_fraction` · (upper −
+    /// lower). Before any in-range result exists r_cur = lower. The other dimensions stay
+    /// uniform over the region. (The paper describes ARE only in words; this rule is ours.)
+    RangeExpansion {
+        /// The expanding dimension (the throw distance: 0).
+        axis: usize,
+        /// Expansion step as a fraction of the region's extent along `axis`.
+        step_fraction: f64,
+    },
+    /// Range expansion for tasks whose range is not known in advance: the region's upper end
+    /// along `axis` is ignored and the step is `step_fraction` · r_cur (at least `min_step`).
+    OpenRangeExpansion {
+        /// The expanding dimension.
+        axis: usize,
+        /// Step as a fraction of the current reach.
+        step_fraction: f64,
+        /// Smallest step.
+        min_step: f64,
+    },
+}
+
+impl GoalChoice {
+    /// Checks the parameters for an `n`-dimensional task.
+    pub fn validate(&self, n: usize) -> Result<(), GfiError> {
+        let (axis, f) = match self {
+            GoalChoice::Uniform => return Ok(()),
+            GoalChoice::RangeExpansion { axis, step_fraction } => (*axis, *step_fraction),
+            GoalChoice::OpenRangeExpansion { axis, step_fraction, min_step } => {
+                if !(min_step.is_finite() && *min_step >= 0.0) {
+                    return Err(GfiError::InvalidConfig {
+                        name: "min_step",
+                        value: *min_step,
+                        reason: "must be >= 0",
+                    });
+                }
+                (*axis, *step_fraction)
+            }
+        };
+        if axis >= n {
+            return Err(GfiError::DimensionMismatch {
+                what: "expansion axis",
+                expected: n,
+                got: axis,
+            });
+        }
+        if !(f.is_finite() && f > 0.0) {
+            return Err(GfiError::InvalidConfig {
+                name: "step_fraction",
+                value: f,
+                reason: "must be > 0",
+            });
+        }
+        Ok(())
+    }
+
+    /// Draws a goal.
+    pub fn choose<const N: usize, const M: usize>(
+        &self,
+        region: &Region,
+        table: &Table<N, M>,
+        rng: &mut GfiRng,
+    ) -> [f64; N] {
+        let mut hi: [f64; N] = std::array::from_fn(|k| region.upper[k]);
+        let reach = |axis: usize| table.reach(axis);
+        match self {
+            GoalChoice::Uniform => {}
+            GoalChoice::RangeExpansion { axis, step_fraction } => {
+                let lo = region.lower[*axis];
+                let r = reach(*axis).max(lo);
+                hi[*axis] = region.upper[*axis].min(r + step_fraction * (region.upper[*axis] - lo));
+            }
+            GoalChoice::OpenRangeExpansion { axis, step_fraction, min_step } => {
+                let lo = region.lower[*axis];
+                let r = reach(*axis).max(lo);
+                hi[*axis] = r + (step_fraction * r.abs()).max(*min_step);
+            }
+        }
+        std::array::from_fn(|k| uniform(rng, region.lower[k], hi[k]))
+    }
+}

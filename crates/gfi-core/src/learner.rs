@@ -1,0 +1,724 @@
+//! The learners: Guided Table Fill In (GFI), Moore's SAB-style learner and random fill-in (RFI),
+//! sharing one table, one query and one seeded random stream.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::GfiError;
+use crate::goal::{GoalChoice, Region};
+use crate::plant::{ActionBounds, Outcome, Plant};
+use crate::query::{Penalty, Scored, affine_weights, best_entries};
+use crate::rng::{GfiRng, standard_normal, stream, uniform, weighted_index};
+use crate::screen::{RunningMedian, log_p_within};
+use crate::table::{Entry, Origin, Table};
+
+/// Parameters of the probability-of-success screen (see [`crate::screen`]). Defaults are the
+/// spec's proposals (ours, not the paper's).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ScreenConfig {
+    /// Result tolerance τ around the goal (result units; default 10).
+    pub tol: f64,
+    /// Base spread σ0 of the result model (default 1).
+    pub sigma0: f64,
+    /// Scale on the spread growth with action distance (default 1: the median sensitivity).
+    pub spread_scale: f64,
+    /// Whether effort is a screened dimension (GFI: yes; Moore's original: no).
+    pub effort_dimension: bool,
+    /// The unattainable goal effort (default 0).
+    pub goal_effort: f64,
+    /// Effort tolerance τ_e (default 10).
+    pub effort_tol: f64,
+    /// Base spread σ0_e of the effort model (default 1).
+    pub effort_sigma0: f64,
+    /// Use the plant's predicted effort of the candidate as the effort mean when available
+    /// (default); otherwise the nearest entry's effort.
+    pub predicted_effort: bool,
+    /// Floor of the sensitivities (default 1e-6).
+    pub sensitivity_floor: f64,
+}
+
+impl Default for ScreenConfig {
+    fn default() -> Self {
+        Self {
+            tol: 10.0,
+            sigma0: 1.0,
+            spread_scale: 1.0,
+            effort_dimension: true,
+            goal_effort: 0.0,
+            effort_tol: 10.0,
+            effort_sigma0: 1.0,
+            predicted_effort: true,
+            sensitivity_floor: 1e-6,
+        }
+    }
+}
+
+/// How the n + 1 members of a combination are drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum CombinationWeighting {
+    /// Probability ∝ 1/(1 + rank)², rank by penalty for the current goal (default; the spec's
+    /// reading of "the 'best' points having a higher probability").
+    PenaltyRank,
+    /// Probability ∝ (p_good + 0.05)² (the literal "good" samples), within the same pool.
+    Goodness,
+}
+
+/// Guided Table Fill In.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GfiConfig {
+    /// Random modifications of the best entry per iteration (default 5).
+    pub local_candidates: usize,
+    /// Their per-component standard deviation as a fraction of the bound width (default
+    /// 0.025, i.e. 0.05·v_max for bounds ±v_max).
+    pub local_sigma_fraction: f64,
+    /// Interpolation/extrapolation candidates per iteration (default 5).
+    pub combination_candidates: usize,
+    /// How many of the lowest-penalty entries combinations are drawn from (default 32; under
+    /// 1/(1+rank)² the ranks beyond hold under 2% of the weight).
+    pub combination_pool: usize,
+    /// How members are drawn.
+    pub weighting: CombinationWeighting,
+    /// Largest |λ| accepted (default 10: large extrapolations are kept).
+    pub max_lambda: f64,
+    /// Sets whose results span less than this (|det|^(1/n), result units) are degenerate
+    /// (default 1).
+    pub degenerate_tol: f64,
+    /// The screen.
+    pub screen: ScreenConfig,
+}
+
+impl Default for GfiConfig {
+    fn default() -> Self {
+        Self {
+            local_candidates: 5,
+            local_sigma_fraction: 0.025,
+            combination_candidates: 5,
+            combination_pool: 32,
+            weighting: CombinationWeighting::PenaltyRank,
+            max_lambda: 10.0,
+            degenerate_tol: 1.0,
+            screen: ScreenConfig::default(),
+        }
+    }
+}
+
+/// Moore's SAB-style learner: nearest-result inverse model, local random changes of that entry
+/// and uniform random candidates, the same screen without the effort dimension; no goodness, no
+/// interpolation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MooreConfig {
+    /// Local modifications per iteration (default 5).
+    pub local_candidates: usize,
+    /// Their spread as a fraction of the bound width (default 0.025).
+    pub local_sigma_fraction: f64,
+    /// Uniform candidates over the action bounds per iteration (default 5).
+    pub uniform_candidates: usize,
+    /// The screen (its `effort_dimension` is ignored: always off).
+    pub screen: ScreenConfig,
+}
+
+impl Default for MooreConfig {
+    fn default() -> Self {
+        Self {
+            local_candidates: 5,
+            local_sigma_fraction: 0.025,
+            uniform_candidates: 5,
+            screen: ScreenConfig { effort_dimension: false, ..ScreenConfig::default() },
+        }
+    }
+}
+
+/// Random fill-in: actions uniform over a box (which may be smaller than the bounds).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RfiConfig {
+    /// The sampling box.
+    pub sampling: ActionBounds,
+}
+
+/// Which learner.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Method {
+    /// Guided Table Fill In.
+    Gfi(GfiConfig),
+    /// Moore's SAB-style learner.
+    Moore(MooreConfig),
+    /// Random fill-in.
+    Rfi(RfiConfig),
+}
+
+/// Everything that defines a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LearnerConfig {
+    /// The learner.
+    pub method: Method,
+    /// The desired region of task space (goals, the in-range flag).
+    pub region: Region,
+    /// Goal choice.
+    pub goal: GoalChoice,
+    /// Goodness neighbourhood K (default 5).
+    pub goodness_k: usize,
+    /// Penalty.
+    pub penalty: Penalty,
+    /// Master seed.
+    pub seed: u64,
+    /// Index of this run's random stream under the master seed.
+    pub stream_index: u64,
+}
+
+impl LearnerConfig {
+    /// A configuration with the defaults for `method` over `region`.
+    pub fn new(method: Method, region: Region, seed: u64) -> Self {
+        Self {
+            method,
+            region,
+            goal: GoalChoice::Uniform,
+            goodness_k: 5,
+            penalty: Penalty::default(),
+            seed,
+            stream_index: 0,
+        }
+    }
+
+    fn validate(&self, n: usize, m: usize) -> Result<(), GfiError> {
+        self.region.validate(n)?;
+        self.goal.validate(n)?;
+        if self.goodness_k == 0 {
+            return Err(GfiError::InvalidConfig {
+                name: "goodness_k",
+                value: 0.0,
+                reason: "must be >= 1",
+            });
+        }
+        let w = self.penalty.error_weight;
+        if !(w.is_finite() && w >= 0.0) {
+            return Err(GfiError::InvalidConfig {
+                name: "error_weight",
+                value: w,
+                reason: "must be finite and >= 0",
+            });
+        }
+        let screen_ok = |s: &ScreenConfig| -> Result<(), GfiError> {
+            for (name, v) in [
+                ("tol", s.tol),
+                ("sigma0", s.sigma0),
+                ("effort_tol", s.effort_tol),
+                ("effort_sigma0", s.effort_sigma0),
+                ("sensitivity_floor", s.sensitivity_floor),
+            ] {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(GfiError::InvalidConfig {
+                        name,
+                        value: v,
+                        reason: "must be finite and > 0",
+                    });
+                }
+            }
+            if !(s.spread_scale.is_finite() && s.spread_scale >= 0.0) {
+                return Err(GfiError::InvalidConfig {
+                    name: "spread_scale",
+                    value: s.spread_scale,
+                    reason: "must be >= 0",
+                });
+            }
+            if !s.goal_effort.is_finite() {
+                return Err(GfiError::InvalidConfig {
+                    name: "goal_effort",
+                    value: s.goal_effort,
+                    reason: "must be finite",
+                });
+            }
+            Ok(())
+        };
+        let sigma_ok = |f: f64| {
+            if f.is_finite() && f > 0.0 {
+                Ok(())
+            } else {
+                Err(GfiError::InvalidConfig {
+                    name: "local_sigma_fraction",
+                    value: f,
+                    reason: "must be > 0",
+                })
+            }
+        };
+        match &self.method {
+            Method::Gfi(g) => {
+                screen_ok(&g.screen)?;
+                sigma_ok(g.local_sigma_fraction)?;
+                if g.local_candidates + g.combination_candidates == 0 {
+                    return Err(GfiError::InvalidConfig {
+                        name: "candidates",
+                        value: 0.0,
+                        reason: "need at least one",
+                    });
+                }
+                if !(g.max_lambda.is_finite() && g.max_lambda >= 1.0) {
+                    return Err(GfiError::InvalidConfig {
+                        name: "max_lambda",
+                        value: g.max_lambda,
+                        reason: "must be >= 1",
+                    });
+                }
+                if !(g.degenerate_tol.is_finite() && g.degenerate_tol >= 0.0) {
+                    return Err(GfiError::InvalidConfig {
+                        name: "degenerate_tol",
+                        value: g.degenerate_tol,
+                        reason: "must be >= 0",
+                    });
+                }
+            }
+            Method::Moore(c) => {
+                screen_ok(&c.screen)?;
+                sigma_ok(c.local_sigma_fraction)?;
+                if c.local_candidates + c.uniform_candidates == 0 {
+                    return Err(GfiError::InvalidConfig {
+                        name: "candidates",
+                        value: 0.0,
+                        reason: "need at least one",
+                    });
+                }
+            }
+            Method::Rfi(r) => check_bounds(&r.sampling, m, "sampling box")?,
+        }
+        Ok(())
+    }
+}
+
+fn check_bounds(b: &ActionBounds, m: usize, what: &'static str) -> Result<(), GfiError> {
+    for v in [&b.lower, &b.upper] {
+        if v.len() != m {
+            return Err(GfiError::DimensionMismatch { what, expected: m, got: v.len() });
+        }
+        if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+            return Err(GfiError::NonFinite { what, index: i, value: v[i] });
+        }
+    }
+    for i in 0..m {
+        if b.lower[i] > b.upper[i] {
+            return Err(GfiError::InvalidConfig {
+                name: "bounds",
+                value: b.lower[i],
+                reason: "lower exceeds upper",
+            });
+        }
+    }
+    Ok(())
+}
+
+/// What one iteration did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepReport<const N: usize, const M: usize> {
+    /// Iterations completed, this one included (seeds count as iterations).
+    pub iteration: u64,
+    /// The goal (RFI and seeds have none).
+    pub goal: Option<[f64; N]>,
+    /// The action executed.
+    pub action: [f64; M],
+    /// How it was produced.
+    pub origin: Origin,
+    /// Its log probability of success, when screened.
+    pub log_p: Option<f64>,
+    /// Number of candidates screened.
+    pub candidates: usize,
+    /// The outcome; `None` when the plant failed.
+    pub outcome: Option<Outcome<N>>,
+}
+
+/// A learner: the table, the random stream and the configuration.
+#[derive(Debug, Clone)]
+pub struct Learner<const N: usize, const M: usize> {
+    pub(crate) config: LearnerConfig,
+    pub(crate) bounds: ActionBounds,
+    pub(crate) table: Table<N, M>,
+    pub(crate) rng: GfiRng,
+    pub(crate) iteration: u64,
+    /// Running medians of |Δresult_k| / d (one per task dimension) and |Δeffort| / d.
+    pub(crate) sensitivity: Vec<RunningMedian>,
+    // Scratch, reused across iterations.
+    candidates: Vec<([f64; M], Origin)>,
+    pool: Vec<Scored>,
+    weights: Vec<f64>,
+    members: Vec<usize>,
+    member_results: Vec<[f64; N]>,
+    lambda: Vec<f64>,
+}
+
+impl<const N: usize, const M: usize> Learner<N, M> {
+    /// A learner with an empty table for a plant with `bounds`.
+    pub fn new(config: LearnerConfig, bounds: ActionBounds) -> Result<Self, GfiError> {
+        check_bounds(&bounds, M, "action bounds")?;
+        config.validate(N, M)?;
+        let scale: [f64; M] = std::array::from_fn(|i| {
+            let w = 0.5 * (bounds.upper[i] - bounds.lower[i]);
+            if w > 0.0 { w } else { 1.0 }
+        });
+        let rng = stream(config.seed, "learner", config.stream_index);
+        Ok(Self {
+            table: Table::new(config.goodness_k, scale),
+            config,
+            bounds,
+            rng,
+            iteration: 0,
+            sensitivity: vec![RunningMedian::default(); N + 1],
+            candidates: Vec::new(),
+            pool: Vec::new(),
+            weights: Vec::new(),
+            members: Vec::new(),
+            member_results: Vec::new(),
+            lambda: vec![0.0; N + 1],
+        })
+    }
+
+    /// The table.
+    pub fn table(&self) -> &Table<N, M> {
+        &self.table
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &LearnerConfig {
+        &self.config
+    }
+
+    /// The action bounds.
+    pub fn bounds(&self) -> &ActionBounds {
+        &self.bounds
+    }
+
+    /// Iterations (executions) so far.
+    pub fn iteration(&self) -> u64 {
+        self.iteration
+    }
+
+    /// The current sensitivity estimates s_k (task dimensions, then effort).
+    pub fn sensitivities(&self) -> Vec<f64> {
+        let floor = self.screen().map(|s| s.sensitivity_floor).unwrap_or(1e-6);
+        self.sensitivity.iter().map(|m| m.median().unwrap_or(floor).max(floor)).collect()
+    }
+
+    fn screen(&self) -> Option<&ScreenConfig> {
+        match &self.config.method {
+            Method::Gfi(g) => Some(&g.screen),
+            Method::Moore(m) => Some(&m.screen),
+            Method::Rfi(_) => None,
+        }
+    }
+
+    fn check_action(&self, a: &[f64; M]) -> Result<(), GfiError> {
+        for i in 0..M {
+            if !a[i].is_finite() {
+                return Err(GfiError::NonFinite { what: "action", index: i, value: a[i] });
+            }
+            if a[i] < self.bounds.lower[i] || a[i] > self.bounds.upper[i] {
+                return Err(GfiError::ActionOutOfBounds {
+                    index: i,
+                    value: a[i],
+                    lower: self.bounds.lower[i],
+                    upper: self.bounds.upper[i],
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Executes `action` and stores the trial.
+    fn execute<P: Plant<N, M>>(
+        &mut self,
+        plant: &mut P,
+        action: [f64; M],
+        origin: Origin,
+        goal: Option<[f64; N]>,
+        log_p: Option<f64>,
+        candidates: usize,
+    ) -> Result<StepReport<N, M>, GfiError> {
+        let outcome = match plant.execute(&action) {
+            Ok(o) => {
+                if let Some(i) = o.result.iter().position(|v| !v.is_finite()) {
+                    return Err(GfiError::NonFiniteOutcome {
+                        what: "result",
+                        index: i,
+                        value: o.result[i],
+                    });
+                }
+                if !o.effort.is_finite() {
+                    return Err(GfiError::NonFiniteOutcome {
+                        what: "effort",
+                        index: 0,
+                        value: o.effort,
+                    });
+                }
+                Some(o)
+            }
+            Err(_) => None,
+        };
+        if let Some(o) = &outcome {
+            // Sensitivities against the nearest stored action, before this entry is added.
+            if let Some((j, d)) = self.table.nearest_action(&action)
+                && d > 0.0
+                && let Some(rj) = self.table.entries()[j].result
+            {
+                for k in 0..N {
+                    self.sensitivity[k].push((o.result[k] - rj[k]).abs() / d);
+                }
+                self.sensitivity[N].push((o.effort - self.table.entries()[j].effort).abs() / d);
+            }
+        }
+        let entry = Entry {
+            action,
+            result: outcome.map(|o| o.result),
+            effort: outcome.map(|o| o.effort).unwrap_or(f64::INFINITY),
+            goodness: 0.0,
+            in_range: outcome.is_some_and(|o| self.config.region.contains(&o.result)),
+            origin,
+        };
+        self.table.push(entry);
+        self.iteration += 1;
+        Ok(StepReport {
+            iteration: self.iteration,
+            goal,
+            action,
+            origin,
+            log_p,
+            candidates,
+            outcome,
+        })
+    }
+
+    /// Executes the given seed actions (teacher or model throws) and stores them; they count
+    /// as iterations, as in the paper's "200 tries".
+    pub fn seed<P: Plant<N, M>>(
+        &mut self,
+        plant: &mut P,
+        actions: &[[f64; M]],
+    ) -> Result<(), GfiError> {
+        for a in actions {
+            self.check_action(a)?;
+        }
+        for a in actions {
+            self.execute(plant, *a, Origin::Seed, None, None, 0)?;
+        }
+        Ok(())
+    }
+
+    /// One iteration of the configured learner: choose a goal, generate and screen
+    /// candidates, execute the best one, store the result (the paper's steps 2–6).
+    pub fn step<P: Plant<N, M>>(&mut self, plant: &mut P) -> Result<StepReport<N, M>, GfiError> {
+        match &self.config.method {
+            Method::Rfi(r) => {
+                let a: [f64; M] = std::array::from_fn(|i| {
+                    uniform(&mut self.rng, r.sampling.lower[i], r.sampling.upper[i])
+                });
+                let mut a = a;
+                self.bounds.clip(&mut a);
+                self.execute(plant, a, Origin::Random, None, None, 0)
+            }
+            Method::Gfi(_) | Method::Moore(_) => self.guided_step(plant),
+        }
+    }
+
+    /// Runs `iterations` steps.
+    pub fn run<P: Plant<N, M>>(&mut self, plant: &mut P, iterations: u64) -> Result<(), GfiError> {
+        for _ in 0..iterations {
+            self.step(plant)?;
+        }
+        Ok(())
+    }
+
+    fn guided_step<P: Plant<N, M>>(&mut self, plant: &mut P) -> Result<StepReport<N, M>, GfiError> {
+        if self.table.successes() == 0 {
+            return Err(GfiError::EmptyTable);
+        }
+        let goal = self.config.goal.choose(&self.config.region, &self.table, &mut self.rng);
+        let penalty = self.config.penalty;
+        let mut candidates = std::mem::take(&mut self.candidates);
+        candidates.clear();
+        let widths: [f64; M] = std::array::from_fn(|i| self.bounds.upper[i] - self.bounds.lower[i]);
+        let method = self.config.method.clone();
+        match &method {
+            Method::Gfi(g) => {
+                best_entries(
+                    &self.table,
+                    &goal,
+                    &penalty,
+                    g.combination_pool.max(N + 1),
+                    &mut self.pool,
+                );
+                let best = self.pool[0].index;
+                self.local_modifications(
+                    best,
+                    g.local_candidates,
+                    g.local_sigma_fraction,
+                    &widths,
+                    &mut candidates,
+                );
+                self.combinations(g, &goal, &mut candidates);
+            }
+            Method::Moore(c) => {
+                let mut nearest = None;
+                self.table.by_result_distance(&goal, |i, _| {
+                    nearest = Some(i);
+                    false
+                });
+                let best = nearest.ok_or(GfiError::EmptyTable)?;
+                self.local_modifications(
+                    best,
+                    c.local_candidates,
+                    c.local_sigma_fraction,
+                    &widths,
+                    &mut candidates,
+                );
+                for _ in 0..c.uniform_candidates {
+                    let a: [f64; M] = std::array::from_fn(|i| {
+                        uniform(&mut self.rng, self.bounds.lower[i], self.bounds.upper[i])
+                    });
+                    candidates.push((a, Origin::Uniform));
+                }
+            }
+            Method::Rfi(_) => {}
+        }
+        let screen = match &method {
+            Method::Gfi(g) => g.screen.clone(),
+            Method::Moore(c) => ScreenConfig { effort_dimension: false, ..c.screen.clone() },
+            Method::Rfi(_) => ScreenConfig::default(),
+        };
+        let sens = self.sensitivities();
+        let mut best: Option<(usize, f64, f64)> = None; // (candidate, log p, predicted penalty)
+        let mut fallback: Option<(usize, f64)> = None; // lowest predicted effort
+        for (ci, (a, _)) in candidates.iter().enumerate() {
+            let (log_p, pred_pen, pred_eff) = self.score(plant, a, &goal, &screen, &sens, &penalty);
+            if fallback.is_none_or(|(_, e)| pred_eff < e) {
+                fallback = Some((ci, pred_eff));
+            }
+            if log_p == f64::NEG_INFINITY {
+                continue;
+            }
+            let better = match best {
+                None => true,
+                Some((_, lp, pp)) => log_p > lp || (log_p == lp && pred_pen < pp),
+            };
+            if better {
+                best = Some((ci, log_p, pred_pen));
+            }
+        }
+        let count = candidates.len();
+        let (chosen, log_p) = match (best, fallback) {
+            (Some((ci, lp, _)), _) => (ci, lp),
+            (None, Some((ci, _))) => (ci, f64::NEG_INFINITY),
+            (None, None) => {
+                self.candidates = candidates;
+                return Err(GfiError::EmptyTable);
+            }
+        };
+        let (action, origin) = candidates[chosen];
+        self.candidates = candidates;
+        self.execute(plant, action, origin, Some(goal), Some(log_p), count)
+    }
+
+    fn local_modifications(
+        &mut self,
+        base: usize,
+        count: usize,
+        sigma_fraction: f64,
+        widths: &[f64; M],
+        out: &mut Vec<([f64; M], Origin)>,
+    ) {
+        let a0 = self.table.entries()[base].action;
+        for _ in 0..count {
+            let mut a = a0;
+            for i in 0..M {
+                a[i] += sigma_fraction * widths[i] * standard_normal(&mut self.rng);
+            }
+            self.bounds.clip(&mut a);
+            out.push((a, Origin::LocalModification));
+        }
+    }
+
+    fn combinations(&mut self, g: &GfiConfig, goal: &[f64; N], out: &mut Vec<([f64; M], Origin)>) {
+        let pool_len = self.pool.len();
+        if pool_len < N + 1 {
+            return;
+        }
+        for _ in 0..g.combination_candidates {
+            self.weights.clear();
+            for (rank, s) in self.pool.iter().enumerate() {
+                let w = match g.weighting {
+                    CombinationWeighting::PenaltyRank => {
+                        1.0 / ((1.0 + rank as f64) * (1.0 + rank as f64))
+                    }
+                    CombinationWeighting::Goodness => {
+                        let p = self.table.entries()[s.index].goodness + 0.05;
+                        p * p
+                    }
+                };
+                self.weights.push(w);
+            }
+            self.members.clear();
+            for _ in 0..=N {
+                let Some(i) = weighted_index(&mut self.rng, &self.weights) else { break };
+                self.weights[i] = 0.0;
+                self.members.push(self.pool[i].index);
+            }
+            if self.members.len() != N + 1 {
+                continue;
+            }
+            self.member_results.clear();
+            let entries = self.table.entries();
+            for &i in &self.members {
+                if let Some(r) = entries[i].result {
+                    self.member_results.push(r);
+                }
+            }
+            if affine_weights(
+                &self.member_results,
+                goal,
+                g.degenerate_tol,
+                g.max_lambda,
+                &mut self.lambda,
+            )
+            .is_none()
+            {
+                continue;
+            }
+            let mut a = [0.0; M];
+            for (l, &i) in self.lambda.iter().zip(&self.members) {
+                for c in 0..M {
+                    a[c] += l * entries[i].action[c];
+                }
+            }
+            self.bounds.clip(&mut a);
+            out.push((a, Origin::Combination));
+        }
+    }
+
+    /// Log probability of success, predicted penalty and predicted effort of candidate `a`.
+    fn score<P: Plant<N, M>>(
+        &self,
+        plant: &P,
+        a: &[f64; M],
+        goal: &[f64; N],
+        screen: &ScreenConfig,
+        sens: &[f64],
+        penalty: &Penalty,
+    ) -> (f64, f64, f64) {
+        let Some((nn, d)) = self.table.nearest_action(a) else {
+            return (f64::NEG_INFINITY, f64::INFINITY, f64::INFINITY);
+        };
+        let e = &self.table.entries()[nn];
+        let Some(mu) = e.result else { return (f64::NEG_INFINITY, f64::INFINITY, f64::INFINITY) };
+        let mut log_p = 0.0;
+        let mut err2 = 0.0;
+        for k in 0..N {
+            let sigma = screen.sigma0 + screen.spread_scale * sens[k] * d;
+            log_p += log_p_within(goal[k], screen.tol, mu[k], sigma);
+            let dk = mu[k] - goal[k];
+            err2 += dk * dk;
+        }
+        let mu_e = if screen.predicted_effort {
+            plant.predicted_effort(a).unwrap_or(e.effort)
+        } else {
+            e.effort
+        };
+        if screen.effort_dimension {
+            let sigma = screen.effort_sigma0 + screen.spread_scale * sens[N] * d;
+            log_p += log_p_within(screen.goal_effort, screen.effort_tol, mu_e, sigma);
+        }
+        (log_p, penalty.of(mu_e, err2.sqrt()), mu_e)
+    }
+}

@@ -1,0 +1,347 @@
+//! The table of entries (p_act, p_res, p_eff, p_good) with its spatial indices: result space
+//! (goodness, best entry for a goal) and scaled action space (the nearest stored action, for the
+//! probability-of-success screen). Goodness is maintained incrementally.
+
+use std::collections::BTreeMap;
+
+use rstar::primitives::GeomWithData;
+use rstar::{Point, RTree};
+use serde::{Deserialize, Serialize};
+
+/// A point of R^D for the R*-trees. rstar needs at least two dimensions, so a 1-d point carries
+/// a second coordinate that is 0 for every stored point and query (distances are unchanged).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Pt<const D: usize> {
+    pub(crate) c: [f64; D],
+    pad: f64,
+}
+
+impl<const D: usize> Pt<D> {
+    pub(crate) fn new(c: [f64; D]) -> Self {
+        Self { c, pad: 0.0 }
+    }
+}
+
+impl<const D: usize> Point for Pt<D> {
+    type Scalar = f64;
+    const DIMENSIONS: usize = if D < 2 { 2 } else { D };
+    fn generate(mut generator: impl FnMut(usize) -> f64) -> Self {
+        let c = std::array::from_fn(|i| generator(i));
+        let pad = if D < 2 { generator(D) } else { 0.0 };
+        Pt { c, pad }
+    }
+    fn nth(&self, index: usize) -> f64 {
+        if index < D { self.c[index] } else { self.pad }
+    }
+    fn nth_mut(&mut self, index: usize) -> &mut f64 {
+        if index < D { &mut self.c[index] } else { &mut self.pad }
+    }
+}
+
+type Item<const D: usize> = GeomWithData<Pt<D>, u32>;
+
+/// How an entry's action was produced.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Origin {
+    /// A seed given by a teacher or model.
+    Seed,
+    /// A random modification of the best entry for the goal.
+    LocalModification,
+    /// An interpolation or extrapolation of n + 1 good entries.
+    Combination,
+    /// A uniform draw over the action bounds (Moore's candidates).
+    Uniform,
+    /// A random fill-in draw (RFI).
+    Random,
+}
+
+/// One executed trial.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Entry<const N: usize, const M: usize> {
+    /// The action, p_act.
+    pub action: [f64; M],
+    /// The task result, p_res; `None` when the plant failed.
+    pub result: Option<[f64; N]>,
+    /// The control effort, p_eff (+∞ for a failure).
+    pub effort: f64,
+    /// Goodness, p_good ∈ [0, 1]: the fraction of the K nearest entries in result space whose
+    /// effort is worse (strictly larger). 0 for a failure.
+    pub goodness: f64,
+    /// Whether the result lies inside the desired region.
+    pub in_range: bool,
+    /// How the action was produced.
+    pub origin: Origin,
+}
+
+/// The table and its derived indices.
+#[derive(Debug, Clone)]
+pub struct Table<const N: usize, const M: usize> {
+    entries: Vec<Entry<N, M>>,
+    k: usize,
+    action_scale: [f64; M],
+    result_tree: RTree<Item<N>>,
+    action_tree: RTree<Item<M>>,
+    /// Distance from each entry to its K-th nearest other entry in result space (∞ when fewer
+    /// than K others exist, or for failures).
+    kdist: Vec<f64>,
+    /// Multiset of finite `kdist` values (as bits; all are ≥ 0 so bit order is numeric order).
+    kdist_set: BTreeMap<u64, u32>,
+    successes: usize,
+    min_effort: f64,
+    /// Largest value of each result component among in-range entries (−∞ if none).
+    reach: [f64; N],
+    /// Scratch lists, reused so that updates do not allocate once warm.
+    scratch_affected: Vec<(f64, u32)>,
+    scratch_neighbours: Vec<(f64, u32)>,
+}
+
+impl<const N: usize, const M: usize> Table<N, M> {
+    /// An empty table with goodness over `k` neighbours; actions are compared after dividing
+    /// component i by `action_scale[i]`.
+    pub(crate) fn new(k: usize, action_scale: [f64; M]) -> Self {
+        Self {
+            entries: Vec::new(),
+            k,
+            action_scale,
+            result_tree: RTree::new(),
+            action_tree: RTree::new(),
+            kdist: Vec::new(),
+            kdist_set: BTreeMap::new(),
+            successes: 0,
+            min_effort: f64::INFINITY,
+            reach: [f64::NEG_INFINITY; N],
+            scratch_affected: Vec::new(),
+            scratch_neighbours: Vec::new(),
+        }
+    }
+
+    /// All entries in execution order.
+    pub fn entries(&self) -> &[Entry<N, M>] {
+        &self.entries
+    }
+
+    /// Number of entries (failures included).
+    pub fn len(&self) -> usize {
+        self.entries.len()
+    }
+
+    /// Whether the table has no entry.
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+
+    /// Number of entries with a result.
+    pub fn successes(&self) -> usize {
+        self.successes
+    }
+
+    /// The smallest effort of any successful entry (+∞ if none).
+    pub fn min_effort(&self) -> f64 {
+        self.min_effort
+    }
+
+    /// The largest value of result component `axis` among in-range entries (−∞ if none).
+    pub fn reach(&self, axis: usize) -> f64 {
+        self.reach[axis]
+    }
+
+    /// The goodness neighbourhood size K.
+    pub fn k(&self) -> usize {
+        self.k
+    }
+
+    pub(crate) fn scaled(&self, a: &[f64; M]) -> Pt<M> {
+        Pt::new(std::array::from_fn(|i| a[i] / self.action_scale[i]))
+    }
+
+    /// The nearest successful entry to `a` in scaled action space, and the scaled distance.
+    pub(crate) fn nearest_action(&self, a: &[f64; M]) -> Option<(usize, f64)> {
+        let q = self.scaled(a);
+        self.action_tree.nearest_neighbor(&q).map(|it| (it.data as usize, dist(&it.geom().c, &q.c)))
+    }
+
+    /// Adds an entry, updates the indices and the goodness of every entry whose K-neighbourhood
+    /// changed. Returns the index of the new entry.
+    pub(crate) fn push(&mut self, entry: Entry<N, M>) -> usize {
+        let idx = self.entries.len();
+        let result = entry.result;
+        let effort = entry.effort;
+        let scaled = self.scaled(&entry.action);
+        self.entries.push(entry);
+        self.kdist.push(f64::INFINITY);
+        let Some(r) = result else {
+            self.entries[idx].goodness = 0.0;
+            return idx;
+        };
+        self.successes += 1;
+        self.min_effort = self.min_effort.min(effort);
+        if self.entries[idx].in_range {
+            for k in 0..N {
+                self.reach[k] = self.reach[k].max(r[k]);
+            }
+        }
+        self.result_tree.insert(GeomWithData::new(Pt::new(r), idx as u32));
+        self.action_tree.insert(GeomWithData::new(scaled, idx as u32));
+        if self.successes <= self.k + 1 {
+            // Every entry's neighbourhood includes everything: recompute all.
+            for i in 0..self.entries.len() {
+                if self.entries[i].result.is_some() {
+                    self.refresh(i);
+                }
+            }
+            return idx;
+        }
+        // Entries whose K-neighbourhood the new point enters: d(e, new) ≤ kdist(e). None lies
+        // farther than the largest kdist. In 1-d and 2-d the search also stops once every cone
+        // around the new point (2 half-lines; 6 sectors of 60°) holds K entries closer than the
+        // current radius: a farther entry in a full cone has K entries nearer to it than the new
+        // point is.
+        let r_max = self.kdist_set.keys().next_back().map(|b| f64::from_bits(*b)).unwrap_or(0.0);
+        let cones = match N {
+            1 => 2,
+            2 => 6,
+            _ => 0,
+        };
+        let mut cone_count = [0usize; 6];
+        let mut affected = std::mem::take(&mut self.scratch_affected);
+        affected.clear();
+        for (it, d2) in self.result_tree.nearest_neighbor_iter_with_distance_2(&Pt::new(r)) {
+            let j = it.data as usize;
+            if j == idx {
+                continue;
+            }
+            let d = d2.sqrt();
+            if d > r_max {
+                break;
+            }
+            if cones > 0 {
+                let c = cone_of(&r, &it.geom().c);
+                if cone_count.iter().take(cones).all(|&n| n >= self.k) {
+                    break;
+                }
+                if cone_count[c] >= self.k {
+                    continue;
+                }
+                cone_count[c] += 1;
+            }
+            if d <= self.kdist[j] {
+                affected.push((d, j as u32));
+            }
+        }
+        for &(_, j) in &affected {
+            self.refresh(j as usize);
+        }
+        self.scratch_affected = affected;
+        self.refresh(idx);
+        idx
+    }
+
+    /// Recomputes goodness and kdist of entry `i` from its K nearest neighbours, ordered by
+    /// (distance, index) so that ties are broken the same way however the table was built.
+    fn refresh(&mut self, i: usize) {
+        let Some(r) = self.entries[i].result else { return };
+        let k = self.k;
+        let mut nbrs = std::mem::take(&mut self.scratch_neighbours);
+        nbrs.clear();
+        let keep = 0;
+        let mut kth = f64::INFINITY;
+        for (it, d2) in self.result_tree.nearest_neighbor_iter_with_distance_2(&Pt::new(r)) {
+            let j = it.data;
+            if j as usize == i {
+                continue;
+            }
+            let d = d2.sqrt();
+            if nbrs.len() - keep >= k && d > kth {
+                break;
+            }
+            nbrs.push((d, j));
+            if nbrs.len() - keep == k {
+                kth = d;
+            }
+        }
+        let mine = &mut nbrs[keep..];
+        mine.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let take = mine.len().min(k);
+        let effort = self.entries[i].effort;
+        let worse =
+            mine[..take].iter().filter(|(_, j)| self.entries[*j as usize].effort > effort).count();
+        let goodness = if take == 0 { 0.0 } else { worse as f64 / take as f64 };
+        let new_kdist = if mine.len() >= k { mine[k - 1].0 } else { f64::INFINITY };
+        self.scratch_neighbours = nbrs;
+        self.entries[i].goodness = goodness;
+        let old = self.kdist[i];
+        if old.is_finite() {
+            let b = old.to_bits();
+            if let Some(c) = self.kdist_set.get_mut(&b) {
+                *c -= 1;
+                if *c == 0 {
+                    self.kdist_set.remove(&b);
+                }
+            }
+        }
+        if new_kdist.is_finite() {
+            *self.kdist_set.entry(new_kdist.to_bits()).or_insert(0) += 1;
+        }
+        self.kdist[i] = new_kdist;
+    }
+
+    /// Goodness of every entry recomputed from scratch (for tests of the incremental update).
+    pub fn goodness_from_scratch(&self) -> Vec<f64> {
+        let mut out = vec![0.0; self.entries.len()];
+        for (i, e) in self.entries.iter().enumerate() {
+            let Some(r) = e.result else { continue };
+            let mut all: Vec<(f64, usize)> = self
+                .entries
+                .iter()
+                .enumerate()
+                .filter(|(j, f)| *j != i && f.result.is_some())
+                .map(|(j, f)| (dist(&r, &f.result.unwrap_or(r)), j))
+                .collect();
+            all.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            let take = all.len().min(self.k);
+            let worse =
+                all[..take].iter().filter(|(_, j)| self.entries[*j].effort > e.effort).count();
+            out[i] = if take == 0 { 0.0 } else { worse as f64 / take as f64 };
+        }
+        out
+    }
+
+    /// Visits successful entries in increasing result-space distance from `goal`, calling
+    /// `visit(index, distance)` until it returns `false`.
+    pub(crate) fn by_result_distance(
+        &self,
+        goal: &[f64; N],
+        mut visit: impl FnMut(usize, f64) -> bool,
+    ) {
+        for (it, d2) in self.result_tree.nearest_neighbor_iter_with_distance_2(&Pt::new(*goal)) {
+            if !visit(it.data as usize, d2.sqrt()) {
+                break;
+            }
+        }
+    }
+}
+
+/// Euclidean distance.
+#[inline]
+pub(crate) fn dist<const D: usize>(a: &[f64; D], b: &[f64; D]) -> f64 {
+    let mut s = 0.0;
+    for i in 0..D {
+        let d = a[i] - b[i];
+        s += d * d;
+    }
+    s.sqrt()
+}
+
+/// The cone (half-line in 1-d, 60° sector in 2-d) of `p` around `apex`.
+#[inline]
+fn cone_of<const D: usize>(apex: &[f64; D], p: &[f64; D]) -> usize {
+    match D {
+        1 => usize::from(p[0] >= apex[0]),
+        2 => {
+            let ang = (p[1] - apex[1]).atan2(p[0] - apex[0]); // (−π, π]
+            let s = ((ang + std::f64::consts::PI) / (std::f64::consts::PI / 3.0)).floor() as usize;
+            s.min(5)
+        }
+        _ => 0,
+    }
+}
