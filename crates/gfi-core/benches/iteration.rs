@@ -1,2 +1,95 @@
-//! placeholder
-fn main() {}
+//! Criterion benches: one GFI iteration on tables of 10², 10³, 10⁴, 10⁵ entries (1-d task with
+//! 12-d actions and 2-d task with 18-d actions, a cheap linear plant), and a 100k-trial RFI run
+//! with its performance evaluation. Run with `cargo bench -p gfi-core`.
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::{BatchSize, BenchmarkId, Criterion, criterion_group, criterion_main};
+use gfi_core::rng::{stream, uniform};
+use gfi_core::{
+    ActionBounds, GfiConfig, Learner, LearnerConfig, Method, Outcome, Penalty, Plant, PlantFailure,
+    Region, RfiConfig, query,
+};
+
+/// result_k = Σ_i c_ki a_i, effort = Σ a_i²: a few dozen flops.
+#[derive(Clone)]
+struct Cheap<const N: usize, const M: usize>;
+impl<const N: usize, const M: usize> Plant<N, M> for Cheap<N, M> {
+    fn bounds(&self) -> ActionBounds {
+        ActionBounds::uniform(M, -6.0, 6.0)
+    }
+    fn execute(&mut self, a: &[f64; M]) -> Result<Outcome<N>, PlantFailure> {
+        let result = std::array::from_fn(|k| {
+            (0..M).map(|i| (20.0 + ((i * 7 + k * 13) % 11) as f64 * 10.0) * a[i]).sum()
+        });
+        Ok(Outcome { result, effort: a.iter().map(|v| v * v).sum() })
+    }
+    fn predicted_effort(&self, a: &[f64; M]) -> Option<f64> {
+        Some(a.iter().map(|v| v * v).sum())
+    }
+}
+
+fn random_actions<const M: usize>(count: usize, rng: &mut gfi_core::rng::GfiRng) -> Vec<[f64; M]> {
+    (0..count).map(|_| std::array::from_fn(|_| uniform(rng, 0.0, 3.0))).collect()
+}
+
+/// One GFI iteration on a table of (about) `size` entries: the learner is cloned every 16
+/// iterations (outside the timing), so the table grows by at most 16 during a measurement.
+fn sizes<const N: usize, const M: usize>(c: &mut Criterion, name: &str, region: Region) {
+    let mut plant = Cheap::<N, M>;
+    let cfg = LearnerConfig::new(Method::Gfi(GfiConfig::default()), region, 1);
+    let mut l = Learner::<N, M>::new(cfg, plant.bounds()).unwrap();
+    let mut rng = stream(99, "bench-fill", 0);
+    let mut g = c.benchmark_group(name);
+    let mut filled = 0;
+    for size in [100, 1_000, 10_000, 100_000] {
+        l.seed(&mut plant, &random_actions::<M>(size - filled, &mut rng)).unwrap();
+        filled = size;
+        g.bench_with_input(BenchmarkId::from_parameter(size), &size, |b, _| {
+            b.iter_batched_ref(
+                || (l.clone(), Cheap::<N, M>),
+                |(learner, p)| learner.step(p).unwrap(),
+                BatchSize::NumIterations(16),
+            )
+        });
+    }
+    g.finish();
+}
+
+fn gfi_iteration(c: &mut Criterion) {
+    sizes::<1, 12>(c, "gfi_iteration_1d_m12", Region::new(vec![0.0], vec![2500.0]));
+    sizes::<2, 18>(c, "gfi_iteration_2d_m18", Region::new(vec![0.0, 0.0], vec![2500.0, 1200.0]));
+}
+
+fn rfi_100k(c: &mut Criterion) {
+    let region = Region::new(vec![0.0], vec![2500.0]);
+    let grid = query::grid(&region, [101]).unwrap();
+    let mut g = c.benchmark_group("rfi");
+    g.sample_size(10);
+    g.measurement_time(Duration::from_secs(20));
+    g.bench_function("100k_trials_with_performance_1d_m12", |b| {
+        b.iter(|| {
+            let mut p = Cheap::<1, 12>;
+            let cfg = LearnerConfig::new(
+                Method::Rfi(RfiConfig { sampling: ActionBounds::uniform(12, 0.0, 3.0) }),
+                region.clone(),
+                black_box(5),
+            );
+            let mut l = Learner::<1, 12>::new(cfg, p.bounds()).unwrap();
+            l.run(&mut p, 100_000).unwrap();
+            query::performance(l.table(), &grid, &Penalty::default()).unwrap()
+        })
+    });
+    g.finish();
+}
+
+fn config() -> Criterion {
+    Criterion::default()
+        .sample_size(20)
+        .warm_up_time(Duration::from_millis(300))
+        .measurement_time(Duration::from_secs(2))
+}
+
+criterion_group! { name = benches; config = config(); targets = gfi_iteration, rfi_100k }
+criterion_main!(benches);

@@ -351,8 +351,13 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             if w > 0.0 { w } else { 1.0 }
         });
         let rng = stream(config.seed, "learner", config.stream_index);
+        let (goodness, action_index) = match &config.method {
+            Method::Gfi(_) => (true, true),
+            Method::Moore(_) => (false, true),
+            Method::Rfi(_) => (false, false),
+        };
         Ok(Self {
-            table: Table::new(config.goodness_k, scale),
+            table: Table::new(config.goodness_k, scale, goodness, action_index),
             config,
             bounds,
             rng,
@@ -591,7 +596,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             }
             let better = match best {
                 None => true,
-                Some((_, lp, pp)) => log_p > lp || (log_p == lp && pred_pen < pp),
+                Some((_, lp, pp)) => log_p > lp || (log_p.total_cmp(&lp).is_eq() && pred_pen < pp),
             };
             if better {
                 best = Some((ci, log_p, pred_pen));

@@ -30,7 +30,7 @@ fn log_q(x: f64) -> f64 {
 
 /// log(Φ(b) − Φ(a)) for a < b, without cancellation in either tail.
 pub fn log_interval_probability(a: f64, b: f64) -> f64 {
-    if !(a < b) {
+    if a.is_nan() || b.is_nan() || a >= b {
         return f64::NEG_INFINITY;
     }
     if a > 0.0 {

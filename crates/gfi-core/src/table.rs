@@ -2,9 +2,7 @@
 //! (goodness, best entry for a goal) and scaled action space (the nearest stored action, for the
 //! probability-of-success screen). Goodness is maintained incrementally.
 
-use std::collections::BTreeMap;
-
-use rstar::primitives::GeomWithData;
+use rstar::primitives::{GeomWithData, Rectangle};
 use rstar::{Point, RTree};
 use serde::{Deserialize, Serialize};
 
@@ -26,7 +24,7 @@ impl<const D: usize> Point for Pt<D> {
     type Scalar = f64;
     const DIMENSIONS: usize = if D < 2 { 2 } else { D };
     fn generate(mut generator: impl FnMut(usize) -> f64) -> Self {
-        let c = std::array::from_fn(|i| generator(i));
+        let c = std::array::from_fn(&mut generator);
         let pad = if D < 2 { generator(D) } else { 0.0 };
         Pt { c, pad }
     }
@@ -39,6 +37,14 @@ impl<const D: usize> Point for Pt<D> {
 }
 
 type Item<const D: usize> = GeomWithData<Pt<D>, u32>;
+type Ball<const D: usize> = GeomWithData<Rectangle<Pt<D>>, u32>;
+
+/// The bounding box of the ball of radius `r` around `c`.
+fn ball<const D: usize>(c: &[f64; D], r: f64, i: u32) -> Ball<D> {
+    let lo = Pt::new(std::array::from_fn(|k| c[k] - r));
+    let hi = Pt::new(std::array::from_fn(|k| c[k] + r));
+    GeomWithData::new(Rectangle::from_corners(lo, hi), i)
+}
 
 /// How an entry's action was produced.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -81,11 +87,14 @@ pub struct Table<const N: usize, const M: usize> {
     action_scale: [f64; M],
     result_tree: RTree<Item<N>>,
     action_tree: RTree<Item<M>>,
+    /// For each entry, the box around its K-neighbourhood ball (centre p_res, radius kdist):
+    /// a new result changes the goodness of exactly the entries whose ball contains it.
+    ball_tree: RTree<Ball<N>>,
+    goodness: bool,
+    action_index: bool,
     /// Distance from each entry to its K-th nearest other entry in result space (∞ when fewer
     /// than K others exist, or for failures).
     kdist: Vec<f64>,
-    /// Multiset of finite `kdist` values (as bits; all are ≥ 0 so bit order is numeric order).
-    kdist_set: BTreeMap<u64, u32>,
     successes: usize,
     min_effort: f64,
     /// Largest value of each result component among in-range entries (−∞ if none).
@@ -97,16 +106,24 @@ pub struct Table<const N: usize, const M: usize> {
 
 impl<const N: usize, const M: usize> Table<N, M> {
     /// An empty table with goodness over `k` neighbours; actions are compared after dividing
-    /// component i by `action_scale[i]`.
-    pub(crate) fn new(k: usize, action_scale: [f64; M]) -> Self {
+    /// component i by `action_scale[i]`. `goodness` and `action_index` switch off the upkeep a
+    /// learner does not use (random fill-in needs neither; Moore's learner needs no goodness).
+    pub(crate) fn new(
+        k: usize,
+        action_scale: [f64; M],
+        goodness: bool,
+        action_index: bool,
+    ) -> Self {
         Self {
             entries: Vec::new(),
             k,
             action_scale,
             result_tree: RTree::new(),
             action_tree: RTree::new(),
+            ball_tree: RTree::new(),
+            goodness,
+            action_index,
             kdist: Vec::new(),
-            kdist_set: BTreeMap::new(),
             successes: 0,
             min_effort: f64::INFINITY,
             reach: [f64::NEG_INFINITY; N],
@@ -181,7 +198,12 @@ impl<const N: usize, const M: usize> Table<N, M> {
             }
         }
         self.result_tree.insert(GeomWithData::new(Pt::new(r), idx as u32));
-        self.action_tree.insert(GeomWithData::new(scaled, idx as u32));
+        if self.action_index {
+            self.action_tree.insert(GeomWithData::new(scaled, idx as u32));
+        }
+        if !self.goodness {
+            return idx;
+        }
         if self.successes <= self.k + 1 {
             // Every entry's neighbourhood includes everything: recompute all.
             for i in 0..self.entries.len() {
@@ -191,41 +213,17 @@ impl<const N: usize, const M: usize> Table<N, M> {
             }
             return idx;
         }
-        // Entries whose K-neighbourhood the new point enters: d(e, new) ≤ kdist(e). None lies
-        // farther than the largest kdist. In 1-d and 2-d the search also stops once every cone
-        // around the new point (2 half-lines; 6 sectors of 60°) holds K entries closer than the
-        // current radius: a farther entry in a full cone has K entries nearer to it than the new
-        // point is.
-        let r_max = self.kdist_set.keys().next_back().map(|b| f64::from_bits(*b)).unwrap_or(0.0);
-        let cones = match N {
-            1 => 2,
-            2 => 6,
-            _ => 0,
-        };
-        let mut cone_count = [0usize; 6];
+        // The entries whose K-neighbourhood the new result enters are those with
+        // d(e, new) ≤ kdist(e): their balls contain it. Ties are broken by index, and the new
+        // entry has the largest, so d = kdist changes nothing, but refreshing is harmless.
         let mut affected = std::mem::take(&mut self.scratch_affected);
         affected.clear();
-        for (it, d2) in self.result_tree.nearest_neighbor_iter_with_distance_2(&Pt::new(r)) {
-            let j = it.data as usize;
-            if j == idx {
-                continue;
-            }
-            let d = d2.sqrt();
-            if d > r_max {
-                break;
-            }
-            if cones > 0 {
-                let c = cone_of(&r, &it.geom().c);
-                if cone_count.iter().take(cones).all(|&n| n >= self.k) {
-                    break;
-                }
-                if cone_count[c] >= self.k {
-                    continue;
-                }
-                cone_count[c] += 1;
-            }
-            if d <= self.kdist[j] {
-                affected.push((d, j as u32));
+        for b in self.ball_tree.locate_all_at_point(&Pt::new(r)) {
+            let j = b.data as usize;
+            if let Some(rj) = self.entries[j].result
+                && dist(&rj, &r) <= self.kdist[j]
+            {
+                affected.push((0.0, b.data));
             }
         }
         for &(_, j) in &affected {
@@ -270,17 +268,13 @@ impl<const N: usize, const M: usize> Table<N, M> {
         self.scratch_neighbours = nbrs;
         self.entries[i].goodness = goodness;
         let old = self.kdist[i];
-        if old.is_finite() {
-            let b = old.to_bits();
-            if let Some(c) = self.kdist_set.get_mut(&b) {
-                *c -= 1;
-                if *c == 0 {
-                    self.kdist_set.remove(&b);
-                }
+        if old.to_bits() != new_kdist.to_bits() {
+            if old.is_finite() {
+                self.ball_tree.remove(&ball(&r, old, i as u32));
             }
-        }
-        if new_kdist.is_finite() {
-            *self.kdist_set.entry(new_kdist.to_bits()).or_insert(0) += 1;
+            if new_kdist.is_finite() {
+                self.ball_tree.insert(ball(&r, new_kdist, i as u32));
+            }
         }
         self.kdist[i] = new_kdist;
     }
@@ -330,18 +324,4 @@ pub(crate) fn dist<const D: usize>(a: &[f64; D], b: &[f64; D]) -> f64 {
         s += d * d;
     }
     s.sqrt()
-}
-
-/// The cone (half-line in 1-d, 60° sector in 2-d) of `p` around `apex`.
-#[inline]
-fn cone_of<const D: usize>(apex: &[f64; D], p: &[f64; D]) -> usize {
-    match D {
-        1 => usize::from(p[0] >= apex[0]),
-        2 => {
-            let ang = (p[1] - apex[1]).atan2(p[0] - apex[0]); // (−π, π]
-            let s = ((ang + std::f64::consts::PI) / (std::f64::consts::PI / 3.0)).floor() as usize;
-            s.min(5)
-        }
-        _ => 0,
-    }
 }

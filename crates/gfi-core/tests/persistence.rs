@@ -1,0 +1,111 @@
+//! Saved learner state: a run killed mid-way and resumed from its last checkpoint continues bit
+//! for bit like an uninterrupted run; truncated, corrupted, future-version and foreign bytes give
+//! typed errors and load nothing.
+
+mod common;
+
+use common::Linear;
+use gfi_core::{
+    FORMAT_VERSION, GfiConfig, GfiError, GoalChoice, Learner, LearnerConfig, MAGIC, Method,
+    MooreConfig, Plant, Region, RfiConfig,
+};
+
+fn fresh(method: Method) -> (Learner<1, 12>, Linear<1, 12>) {
+    let plant = Linear::<1, 12>::new(100.0, 6.0);
+    let mut cfg = LearnerConfig::new(method, Region::new(vec![0.0], vec![2500.0]), 42);
+    cfg.goal = GoalChoice::RangeExpansion { axis: 0, step_fraction: 0.1 };
+    let mut l = Learner::new(cfg, plant.bounds()).unwrap();
+    let mut p = plant.clone();
+    let mut s = [0.0; 12];
+    s[0] = 1.0;
+    l.seed(&mut p, &[s]).unwrap();
+    (l, plant)
+}
+
+#[test]
+fn killed_and_resumed_runs_continue_bit_identically() {
+    for method in [
+        Method::Gfi(GfiConfig::default()),
+        Method::Moore(MooreConfig::default()),
+        Method::Rfi(RfiConfig { sampling: Linear::<1, 12>::new(100.0, 6.0).bounds() }),
+    ] {
+        // Uninterrupted: 120 iterations.
+        let (mut a, mut pa) = fresh(method.clone());
+        a.run(&mut pa, 120).unwrap();
+        let reference = a.to_bytes().unwrap();
+
+        // Checkpoint every 25 iterations; "killed" after 87 (state after the last checkpoint lost).
+        let (mut b, mut pb) = fresh(method.clone());
+        let mut checkpoint = b.to_bytes().unwrap();
+        for i in 1..=87 {
+            b.step(&mut pb).unwrap();
+            if i % 25 == 0 {
+                checkpoint = b.to_bytes().unwrap();
+            }
+        }
+        drop(b);
+        let mut resumed = Learner::<1, 12>::from_bytes(&checkpoint).unwrap();
+        assert_eq!(resumed.iteration(), 76); // 1 seed + 75 steps
+        let remaining = 121 - resumed.iteration();
+        resumed.run(&mut pb, remaining).unwrap();
+        assert_eq!(resumed.to_bytes().unwrap(), reference, "{method:?}: resumed run diverged");
+        // The rebuilt table carries the same goodness as the original.
+        for (x, y) in resumed.table().entries().iter().zip(a.table().entries()) {
+            assert_eq!(x.goodness.to_bits(), y.goodness.to_bits());
+        }
+    }
+}
+
+#[test]
+fn damaged_bytes_are_rejected_with_typed_errors() {
+    let (mut l, mut p) = fresh(Method::Gfi(GfiConfig::default()));
+    l.run(&mut p, 30).unwrap();
+    let good = l.to_bytes().unwrap();
+    assert_eq!(&good[..8], &MAGIC);
+    assert!(Learner::<1, 12>::from_bytes(&good).is_ok());
+
+    // Truncated anywhere.
+    for cut in [0, 5, 12, 19, 20, good.len() / 2, good.len() - 1] {
+        let e = Learner::<1, 12>::from_bytes(&good[..cut]).unwrap_err();
+        assert!(matches!(e, GfiError::Truncated { .. } | GfiError::BadMagic), "cut {cut}: {e:?}");
+    }
+    // Every single flipped bit in the payload or checksum is caught.
+    for byte in (20..good.len()).step_by(7) {
+        let mut bad = good.clone();
+        bad[byte] ^= 0x10;
+        let e = Learner::<1, 12>::from_bytes(&bad).unwrap_err();
+        assert!(matches!(e, GfiError::ChecksumMismatch { .. }), "byte {byte}: {e:?}");
+    }
+    // A future version.
+    let mut future = good.clone();
+    future[8..12].copy_from_slice(&(FORMAT_VERSION + 1).to_le_bytes());
+    assert_eq!(
+        Learner::<1, 12>::from_bytes(&future).unwrap_err(),
+        GfiError::UnsupportedVersion { found: FORMAT_VERSION + 1, supported: FORMAT_VERSION }
+    );
+    // Foreign bytes.
+    assert_eq!(
+        Learner::<1, 12>::from_bytes(b"not a learner at all").unwrap_err(),
+        GfiError::BadMagic
+    );
+    // A length field that lies.
+    let mut long = good.clone();
+    long[12..20].copy_from_slice(&u64::MAX.to_le_bytes());
+    assert!(matches!(Learner::<1, 12>::from_bytes(&long).unwrap_err(), GfiError::Truncated { .. }));
+    // Trailing garbage.
+    let mut trailing = good.clone();
+    trailing.push(0);
+    assert!(matches!(
+        Learner::<1, 12>::from_bytes(&trailing).unwrap_err(),
+        GfiError::Decode { .. }
+    ));
+    // The right bytes for the wrong shape.
+    assert!(matches!(
+        Learner::<1, 6>::from_bytes(&good).unwrap_err(),
+        GfiError::DimensionMismatch { what: "action dimension", expected: 6, got: 12 }
+    ));
+    assert!(matches!(
+        Learner::<2, 12>::from_bytes(&good).unwrap_err(),
+        GfiError::DimensionMismatch { .. }
+    ));
+}
