@@ -27,6 +27,7 @@
 
 mod error;
 mod model;
+pub mod optimum;
 
 use gfi_core::{ActionBounds, Outcome, Plant, PlantFailure};
 
