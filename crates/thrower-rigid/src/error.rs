@@ -44,6 +44,15 @@ pub enum ThrowError {
         /// Vertical release speed (m/s).
         vertical_speed: f64,
     },
+    /// No start of the optimiser reached the goal: it lies outside the reachable set (or the
+    /// solver failed on it).
+    #[error("goal {goal:?} mm not reached by any of {starts} optimiser starts")]
+    Unreachable {
+        /// The goal (mm).
+        goal: Vec<f64>,
+        /// Starts tried.
+        starts: usize,
+    },
     /// An error of the arm and trajectory layer.
     #[error(transparent)]
     Puma(#[from] PumaError),

@@ -292,14 +292,14 @@ fn kkt_residual<const N: usize, const A: usize>(
 }
 
 /// The least-effort throw for `goal`, from warm starts and `cfg.random_starts` random starts;
-/// `None` when no start converges (for instance, an unreachable goal).
+/// [`ThrowError::Unreachable`] when no start converges (an unreachable goal).
 pub fn optimal_throw<const N: usize, const A: usize, T: Differentiable<N, A>>(
     t: &T,
     goal: &[f64; N],
     warm: &[[f64; A]],
     cfg: &OptimumConfig,
     start_index: u64,
-) -> Result<Option<OptimalThrow<N, A>>, ThrowError> {
+) -> Result<OptimalThrow<N, A>, ThrowError> {
     if let Some(k) = goal.iter().position(|g| !g.is_finite()) {
         return Err(ThrowError::InvalidConfig {
             name: "goal",
@@ -324,10 +324,18 @@ pub fn optimal_throw<const N: usize, const A: usize, T: Differentiable<N, A>>(
             best = Some(sol);
         }
     }
-    Ok(best)
+    best.ok_or(ThrowError::Unreachable { goal: goal.to_vec(), starts: warm.len() + randoms.len() })
 }
 
-/// Per-goal optima over `goals` with continuation: a forward and a backward sweep, each goal
+fn optional<T>(r: Result<T, ThrowError>) -> Result<Option<T>, ThrowError> {
+    match r {
+        Ok(v) => Ok(Some(v)),
+        Err(ThrowError::Unreachable { .. }) => Ok(None),
+        Err(e) => Err(e),
+    }
+}
+
+/// Per-goal optima over `goals` (`None` where a goal is unreachable) with continuation: a forward and a backward sweep, each goal
 /// warm-started from its neighbour's solution; the lower effort of the two is kept.
 pub fn optimum_curve<const N: usize, const A: usize, T: Differentiable<N, A>>(
     t: &T,
@@ -340,7 +348,7 @@ pub fn optimum_curve<const N: usize, const A: usize, T: Differentiable<N, A>>(
     for (i, g) in goals.iter().enumerate() {
         let mut warm = seeds.to_vec();
         warm.extend(prev);
-        let sol = optimal_throw(t, g, &warm, cfg, i as u64)?;
+        let sol = optional(optimal_throw(t, g, &warm, cfg, i as u64))?;
         prev = sol.as_ref().map(|s| s.action).or(prev);
         out[i] = sol;
     }
@@ -348,7 +356,7 @@ pub fn optimum_curve<const N: usize, const A: usize, T: Differentiable<N, A>>(
     for i in (0..goals.len()).rev() {
         if let Some(n) = next {
             let light = OptimumConfig { random_starts: 0, ..cfg.clone() };
-            if let Some(sol) = optimal_throw(t, &goals[i], &[n], &light, i as u64)?
+            if let Some(sol) = optional(optimal_throw(t, &goals[i], &[n], &light, i as u64))?
                 && out[i].as_ref().is_none_or(|b| sol.effort < b.effort)
             {
                 out[i] = Some(sol);

@@ -60,7 +60,7 @@ fn no_sampled_feasible_action_beats_the_optimum() {
     let t = t1();
     let cfg = OptimumConfig::default();
     for g in [300.0, 1500.0, 4000.0, 8000.0] {
-        let opt = optimal_throw(&t, &[g], &[], &cfg, 0).unwrap().unwrap();
+        let opt = optimal_throw(&t, &[g], &[], &cfg, 0).unwrap();
         // Global: random actions projected onto the goal.
         let global = random_search(&t, &[g], 2000, 11, 1e-3);
         assert!(
@@ -109,8 +109,8 @@ fn short_optimal_throws_are_overarm_and_long_ones_underarm() {
     // From the 135° start, negative shoulder velocities swing the arm forward and over.
     let t = t1();
     let cfg = OptimumConfig::default();
-    let short = optimal_throw(&t, &[1500.0], &[], &cfg, 0).unwrap().unwrap();
-    let long = optimal_throw(&t, &[8000.0], &[], &cfg, 0).unwrap().unwrap();
+    let short = optimal_throw(&t, &[1500.0], &[], &cfg, 0).unwrap();
+    let long = optimal_throw(&t, &[8000.0], &[], &cfg, 0).unwrap();
     let net = |a: &[f64; 12]| a[..6].iter().sum::<f64>();
     assert!(net(&short.action) < 0.0, "short throw net shoulder motion {}", net(&short.action));
     assert!(net(&long.action) > 0.0, "long throw net shoulder motion {}", net(&long.action));
@@ -122,5 +122,10 @@ fn bad_goals_give_errors_or_none() {
     let cfg = OptimumConfig { random_starts: 3, max_iter: 60, ..OptimumConfig::default() };
     assert!(optimal_throw(&t, &[f64::NAN], &[], &cfg, 0).is_err());
     // 100 m is out of reach at 6 rad/s.
-    assert!(optimal_throw(&t, &[100_000.0], &[], &cfg, 0).unwrap().is_none());
+    assert!(matches!(
+        optimal_throw(&t, &[100_000.0], &[], &cfg, 0),
+        Err(thrower_rigid::ThrowError::Unreachable { starts: 3, .. })
+    ));
+    let curve = optimum_curve(&t, &[[1000.0], [100_000.0]], &[], &cfg).unwrap();
+    assert!(curve[0].is_some() && curve[1].is_none());
 }
