@@ -25,15 +25,26 @@ fn main() {
         let max_v = found.iter().flat_map(|s| s.action).fold(0.0f64, |m, v| m.max(v.abs()));
         let t_opt = now.elapsed();
         let now = Instant::now();
-        let mut beaten = 0;
-        let mut margin = f64::INFINITY;
-        for s in &found {
-            let rs = random_search(&t1, &s.goal, samples, 17, 1e-3);
-            margin = margin.min(rs - s.effort);
-            if rs < s.effort - 1e-6 {
-                beaten += 1;
+        // Both cores: goals split in two halves.
+        let (a, b) = found.split_at(found.len() / 2);
+        let check = |part: &[&thrower_rigid::optimum::OptimalThrow<1, 12>]| -> (usize, f64) {
+            let mut beaten = 0;
+            let mut margin = f64::INFINITY;
+            for s in part {
+                let rs = random_search(&t1, &s.goal, samples, 17, 1e-3);
+                margin = margin.min(rs - s.effort);
+                if rs < s.effort - 1e-6 {
+                    beaten += 1;
+                }
             }
-        }
+            (beaten, margin)
+        };
+        let ((b1, m1), (b2, m2)) = std::thread::scope(|sc| {
+            let h = sc.spawn(|| check(a));
+            let r2 = check(b);
+            (h.join().expect("worker thread"), r2)
+        });
+        let (beaten, margin) = (b1 + b2, m1.min(m2));
         println!(
             "1d {range:>6} mm: Opt = {mean:.2} over {}/101 goals (worst KKT {worst_kkt:.1e}, max |v| {max_v:.2} rad/s, {t_opt:?}); \
              random search {samples}/goal: beaten {beaten}, smallest margin {margin:.2} ({:?})",

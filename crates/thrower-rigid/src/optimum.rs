@@ -389,13 +389,15 @@ pub fn random_search<const N: usize, const A: usize, T: Differentiable<N, A>>(
                 best = best.min(e.f);
                 break;
             }
-            // v ← v − Jᵀ(JJᵀ)⁻¹c.
-            let j = DMatrix::from_fn(N, A, |r, c| e.jac[r][c]);
-            let jjt = &j * j.transpose();
-            let Some(y) = jjt.lu().solve(&DVector::from_column_slice(&e.c)) else { break };
-            let d = j.transpose() * y;
+            // v ← v − Jᵀ(JJᵀ)⁻¹c, with the small N×N solve on the stack.
+            let jjt = nalgebra::SMatrix::<f64, N, N>::from_fn(|r, c| {
+                (0..A).map(|i| e.jac[r][i] * e.jac[c][i]).sum()
+            });
+            let rhs = nalgebra::SVector::<f64, N>::from_fn(|r, _| e.c[r]);
+            let Ok((y, _)) = gfi_ode::newton::solve_linear(&jjt, &rhs) else { break };
             for i in 0..A {
-                v[i] = (v[i] - d[i]).clamp(-vmax, vmax);
+                let d: f64 = (0..N).map(|r| e.jac[r][i] * y[r]).sum();
+                v[i] = (v[i] - d).clamp(-vmax, vmax);
             }
         }
     }
