@@ -1,29 +1,33 @@
 //! Project automation, run as `cargo xtask <task>` (the alias lives in `.cargo/config.toml`).
 #![allow(clippy::print_stdout, clippy::print_stderr)]
 
-use std::process::ExitCode;
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode};
 
+mod regress;
 mod tidy;
 
 const HELP: &str = "\
 cargo xtask <task>
 
 tasks:
-  reproduce-table2   the paper's Table 2 (not built yet)
-  ci                 what .ci/run runs: fmt check, clippy -D warnings, tests
+  reproduce-table2 [--quick] [--runs N] [--out DIR]
+                     the paper's Table 2: builds gfi-experiments in release and runs it;
+                     writes DIR/results.json and DIR/report.md (default target/table2)
+  regress            the quick Table 2 against fixtures/table2_quick.json (stated tolerances)
+  bless              rewrites fixtures/table2_quick.json from a quick run (the only writer)
+  ci                 what .ci/run runs: fmt check, clippy -D warnings, tests, regress
   help               this text
 ";
 
 fn main() -> ExitCode {
-    let task = std::env::args().nth(1);
-    match task.as_deref() {
-        Some("reproduce-table2") => {
-            eprintln!(
-                "reproduce-table2 is not built yet: it needs gfi-core, thrower-rigid and \
-                 gfi-experiments (see the open issues). Nothing was run."
-            );
-            ExitCode::from(2)
-        }
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let task = args.first().map(String::as_str);
+    let rest = if args.is_empty() { &[][..] } else { &args[1..] };
+    match task {
+        Some("reproduce-table2") => reproduce(rest),
+        Some("regress") => regress::regress(),
+        Some("bless") => regress::bless(),
         Some("ci") => ci(),
         Some("help") | Some("--help") | Some("-h") | None => {
             print!("{HELP}");
@@ -36,9 +40,85 @@ fn main() -> ExitCode {
     }
 }
 
+fn cargo() -> String {
+    std::env::var("CARGO").unwrap_or_else(|_| "cargo".to_owned())
+}
+
+/// The git revision of the working tree (with "-dirty" when it has changes), or "unknown".
+pub(crate) fn revision(root: &Path) -> String {
+    let out =
+        Command::new("git").args(["rev-parse", "--short=12", "HEAD"]).current_dir(root).output();
+    let Ok(out) = out else { return "unknown".into() };
+    if !out.status.success() {
+        return "unknown".into();
+    }
+    let mut rev = String::from_utf8_lossy(&out.stdout).trim().to_owned();
+    let dirty = Command::new("git").args(["status", "--porcelain"]).current_dir(root).output();
+    if dirty.is_ok_and(|d| !d.stdout.is_empty()) {
+        rev.push_str("-dirty");
+    }
+    rev
+}
+
+/// Runs `gfi table2` in release with `extra` arguments.
+pub(crate) fn run_table2(extra: &[String], out: &Path) -> bool {
+    let root = tidy::workspace_root();
+    let mut args: Vec<String> = [
+        "run",
+        "--release",
+        "--locked",
+        "-q",
+        "-p",
+        "gfi-experiments",
+        "--bin",
+        "gfi",
+        "--",
+        "table2",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    args.extend(extra.iter().cloned());
+    args.push("--out".into());
+    args.push(out.display().to_string());
+    args.push("--revision".into());
+    args.push(revision(&root));
+    eprintln!("== cargo {}", args.join(" "));
+    matches!(Command::new(cargo()).args(&args).current_dir(&root).status(), Ok(s) if s.success())
+}
+
+fn reproduce(rest: &[String]) -> ExitCode {
+    let root = tidy::workspace_root();
+    let mut out = root.join("target/table2");
+    let mut extra = Vec::new();
+    let mut it = rest.iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--out" => match it.next() {
+                Some(d) => out = PathBuf::from(d),
+                None => return usage("--out needs a directory"),
+            },
+            "--quick" => extra.push(a.clone()),
+            "--runs" => match it.next() {
+                Some(n) if n.parse::<usize>().is_ok() => {
+                    extra.push(a.clone());
+                    extra.push(n.clone());
+                }
+                _ => return usage("--runs needs a number"),
+            },
+            other => return usage(&format!("unknown argument `{other}`")),
+        }
+    }
+    if run_table2(&extra, &out) { ExitCode::SUCCESS } else { ExitCode::FAILURE }
+}
+
+fn usage(msg: &str) -> ExitCode {
+    eprintln!("error: {msg}\n\n{HELP}");
+    ExitCode::from(2)
+}
+
 /// Runs the CI checks in order and stops at the first failure.
 fn ci() -> ExitCode {
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".to_owned());
     let root = tidy::workspace_root();
     let steps: [&[&str]; 3] = [
         &["fmt", "--all", "--", "--check"],
@@ -47,8 +127,7 @@ fn ci() -> ExitCode {
     ];
     for args in steps {
         eprintln!("== cargo {}", args.join(" "));
-        let status = std::process::Command::new(&cargo).args(args).current_dir(&root).status();
-        match status {
+        match Command::new(cargo()).args(args).current_dir(&root).status() {
             Ok(s) if s.success() => {}
             Ok(s) => {
                 eprintln!("== failed: cargo {} ({s})", args.join(" "));
@@ -60,5 +139,5 @@ fn ci() -> ExitCode {
             }
         }
     }
-    ExitCode::SUCCESS
+    regress::regress()
 }

@@ -19,4 +19,18 @@ pub enum ExperimentError {
     /// The learner layer failed (including a damaged checkpoint).
     #[error(transparent)]
     Gfi(#[from] gfi_core::GfiError),
+    /// The thrower layer failed.
+    #[error(transparent)]
+    Throw(#[from] thrower_rigid::ThrowError),
+    /// An experiment setting is out of range.
+    #[error("invalid experiment setting {name} = {value}")]
+    InvalidConfig {
+        /// Setting.
+        name: &'static str,
+        /// Value.
+        value: f64,
+    },
+    /// A results file could not be encoded or decoded.
+    #[error("results JSON: {0}")]
+    Json(String),
 }

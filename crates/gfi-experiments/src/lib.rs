@@ -1,11 +1,14 @@
 //! Reproduction of the GFI paper's tables and figures. The only library crate that touches the
 //! file system.
 //!
-//! Built so far: [`persist`], crash-safe files for learner checkpoints. The Table 2 runs, the
-//! report and the command-line tool are the subject of the issue "gfi-experiments and
-//! `cargo xtask reproduce-table2`".
+//! - [`table2`]: the paper's Table 2 (rigid throwers; Opt, GFI with and without range
+//!   expansion, RFI, Moore, RFI catch-up), many seeds per cell, parallel and bit-reproducible.
+//! - [`report`]: the JSON results file and the Markdown report beside the paper's numbers.
+//! - [`persist`]: crash-safe files for learner checkpoints.
 
 mod error;
 pub mod persist;
+pub mod report;
+pub mod table2;
 
 pub use error::ExperimentError;
