@@ -216,7 +216,8 @@ pub fn catch_up_grid(tries: u64, max: u64) -> Vec<u64> {
     out
 }
 
-fn ramps<const A: usize>(c: &[f64], waist: bool) -> Vec<[f64; A]> {
+/// The teacher seeds: shoulder-only ramps v_k = c·k/6 (the waist, if any, at rest).
+pub(crate) fn ramps<const A: usize>(c: &[f64], waist: bool) -> Vec<[f64; A]> {
     c.iter()
         .map(|&c| {
             let mut a = [0.0; A];
@@ -229,7 +230,8 @@ fn ramps<const A: usize>(c: &[f64], waist: bool) -> Vec<[f64; A]> {
         .collect()
 }
 
-fn rfi_box<const A: usize>(cfg: &Table2Config, waist: bool) -> ActionBounds {
+/// The RFI sampling box.
+pub(crate) fn rfi_box<const A: usize>(cfg: &Table2Config, waist: bool) -> ActionBounds {
     let mut lower = vec![cfg.rfi_arm_box[0]; A];
     let mut upper = vec![cfg.rfi_arm_box[1]; A];
     if waist {
@@ -239,6 +241,16 @@ fn rfi_box<const A: usize>(cfg: &Table2Config, waist: bool) -> ActionBounds {
         }
     }
     ActionBounds { lower, upper }
+}
+
+/// The GFI configuration of a Table 2 run.
+pub(crate) fn gfi_config(cfg: &Table2Config) -> GfiConfig {
+    GfiConfig {
+        local_candidates: cfg.local_candidates,
+        combination_candidates: cfg.combination_candidates,
+        screen: gfi_core::ScreenConfig { spread_scale: cfg.spread_scale, ..Default::default() },
+        ..GfiConfig::default()
+    }
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -253,15 +265,8 @@ fn run_one<const N: usize, const A: usize, P: Plant<N, A> + Clone>(
     waist: bool,
 ) -> Result<Run, ExperimentError> {
     let mut p = plant.clone();
-    let screen = gfi_core::ScreenConfig { spread_scale: cfg.spread_scale, ..Default::default() };
-    let gfi = GfiConfig {
-        local_candidates: cfg.local_candidates,
-        combination_candidates: cfg.combination_candidates,
-        screen,
-        ..GfiConfig::default()
-    };
     let method = match which {
-        Which::Gfi | Which::GfiAre => Method::Gfi(gfi),
+        Which::Gfi | Which::GfiAre => Method::Gfi(gfi_config(cfg)),
         Which::Moore => Method::Moore(MooreConfig::default()),
         Which::Rfi => Method::Rfi(RfiConfig { sampling: rfi_box::<A>(cfg, waist) }),
     };

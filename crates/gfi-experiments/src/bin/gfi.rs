@@ -6,8 +6,9 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use clap::{Parser, Subcommand};
-use gfi_experiments::report;
+use gfi_experiments::single::{self, LearnerKind, Task};
 use gfi_experiments::table2::{self, Table2Config};
+use gfi_experiments::{ExperimentError, report};
 
 #[derive(Parser)]
 #[command(name = "gfi", about = "Guided Table Fill In: reproduce the paper's experiments")]
@@ -39,6 +40,73 @@ enum Command {
         #[arg(long)]
         threads: Option<usize>,
     },
+    /// Run one learner on one task and save its state.
+    Run {
+        /// Task: 1d-2.5k, 1d-5k, 1d-10k or 2d.
+        #[arg(long, value_parser = parse_task)]
+        task: Task,
+        /// Learner: gfi, gfi-are, rfi or moore.
+        #[arg(long, value_parser = parse_learner, default_value = "gfi")]
+        learner: LearnerKind,
+        /// Executions in all, the 3 teacher seeds included.
+        #[arg(long, default_value_t = 200)]
+        trials: u64,
+        /// Master seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Output directory (the state goes to DIR/learner.gfi).
+        #[arg(long, default_value = "target/gfi-run")]
+        out: PathBuf,
+        /// Save a checkpoint every this many executions.
+        #[arg(long, default_value_t = 50)]
+        checkpoint_every: u64,
+    },
+    /// Resume a saved learner and run it up to a number of executions in all.
+    Resume {
+        /// The saved state.
+        #[arg(long)]
+        state: PathBuf,
+        /// Executions in all.
+        #[arg(long)]
+        trials: u64,
+        /// Save a checkpoint every this many executions.
+        #[arg(long, default_value_t = 50)]
+        checkpoint_every: u64,
+    },
+    /// Evaluate a saved learner's table on its task grid.
+    Evaluate {
+        /// The saved state.
+        #[arg(long)]
+        state: PathBuf,
+    },
+}
+
+fn parse_task(s: &str) -> Result<Task, String> {
+    Task::parse(s).ok_or_else(|| format!("unknown task `{s}` (1d-2.5k, 1d-5k, 1d-10k, 2d)"))
+}
+
+fn parse_learner(s: &str) -> Result<LearnerKind, String> {
+    LearnerKind::parse(s).ok_or_else(|| format!("unknown learner `{s}` (gfi, gfi-are, rfi, moore)"))
+}
+
+fn report_summary(r: Result<single::Summary, ExperimentError>) -> ExitCode {
+    match r {
+        Ok(s) => {
+            println!(
+                "iterations {} entries {} performance {:.3} (error {:.3} mm, effort {:.3})",
+                s.iterations,
+                s.entries,
+                s.performance.penalty,
+                s.performance.error,
+                s.performance.effort
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
 }
 
 fn main() -> ExitCode {
@@ -79,5 +147,21 @@ fn main() -> ExitCode {
             );
             ExitCode::SUCCESS
         }
+        Command::Run { task, learner, trials, seed, out, checkpoint_every } => {
+            if let Err(source) = std::fs::create_dir_all(&out) {
+                eprintln!("error: cannot create {}: {source}", out.display());
+                return ExitCode::FAILURE;
+            }
+            let state = out.join("learner.gfi");
+            let r = single::run_new(task, learner, trials, seed, &state, checkpoint_every);
+            if r.is_ok() {
+                eprintln!("state saved to {}", state.display());
+            }
+            report_summary(r)
+        }
+        Command::Resume { state, trials, checkpoint_every } => {
+            report_summary(single::resume(&state, trials, checkpoint_every))
+        }
+        Command::Evaluate { state } => report_summary(single::evaluate(&state)),
     }
 }
