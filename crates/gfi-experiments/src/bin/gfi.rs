@@ -39,6 +39,12 @@ enum Command {
         /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
+        /// Scale on the probability-of-success spread.
+        #[arg(long)]
+        spread_scale: Option<f64>,
+        /// ARE step as a fraction of the range.
+        #[arg(long)]
+        are_step: Option<f64>,
     },
     /// Run one learner on one task and save its state.
     Run {
@@ -112,13 +118,19 @@ fn report_summary(r: Result<single::Summary, ExperimentError>) -> ExitCode {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Table2 { quick, runs, seed, out, revision, threads } => {
+        Command::Table2 { quick, runs, seed, out, revision, threads, spread_scale, are_step } => {
             let mut cfg = if quick { Table2Config::quick() } else { Table2Config::full() };
             if let Some(r) = runs {
                 cfg.runs = r;
             }
             if let Some(s) = seed {
                 cfg.master_seed = s;
+            }
+            if let Some(v) = spread_scale {
+                cfg.spread_scale = v;
+            }
+            if let Some(v) = are_step {
+                cfg.are_step_fraction = v;
             }
             if let Some(n) = threads
                 && let Err(e) = rayon::ThreadPoolBuilder::new().num_threads(n).build_global()
