@@ -309,6 +309,7 @@ fn row<const N: usize, const A: usize, P: Plant<N, A> + Clone + Sync>(
     opt: f64,
     cfg: &Table2Config,
     waist: bool,
+    progress: &(dyn Fn() + Sync),
 ) -> Result<Row, ExperimentError> {
     let mut checkpoints: Vec<u64> =
         cfg.checkpoints.iter().copied().filter(|&c| c <= cfg.tries).collect();
@@ -331,7 +332,18 @@ fn row<const N: usize, const A: usize, P: Plant<N, A> + Clone + Sync>(
         .par_iter()
         .map(|&(w, r)| {
             let checks = if let Which::Rfi = w { &rfi_checks } else { &checkpoints };
-            run_one::<N, A, P>(plant, w, cfg, &region, &grid, stream_of(index, w, r), checks, waist)
+            let out = run_one::<N, A, P>(
+                plant,
+                w,
+                cfg,
+                &region,
+                &grid,
+                stream_of(index, w, r),
+                checks,
+                waist,
+            );
+            progress();
+            out
         })
         .collect();
     let runs: Vec<Run> = runs.into_iter().collect::<Result<_, _>>()?;
@@ -380,8 +392,22 @@ fn mean_opt<const N: usize, const A: usize, T: thrower_rigid::optimum::Different
     Ok(found.iter().sum::<f64>() / found.len() as f64)
 }
 
+/// Number of learner runs [`run`] performs (for a progress bar).
+pub fn job_count(cfg: &Table2Config) -> u64 {
+    4 * 4 * cfg.runs as u64
+}
+
 /// Runs the four rows.
 pub fn run(cfg: &Table2Config) -> Result<Table2, ExperimentError> {
+    run_with_progress(cfg, &|| {})
+}
+
+/// Runs the four rows, calling `progress` after each of the [`job_count`] learner runs (from
+/// worker threads, in any order; the results do not depend on it).
+pub fn run_with_progress(
+    cfg: &Table2Config,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Table2, ExperimentError> {
     cfg.validate()?;
     let t1 = Thrower1d::new(RigidConfig::default())?;
     let t2 = Thrower2d::new(RigidConfig::default())?;
@@ -392,11 +418,21 @@ pub fn run(cfg: &Table2Config) -> Result<Table2, ExperimentError> {
         let region = Region::new(vec![0.0], vec![range]);
         let grid = query::grid(&region, [101])?;
         let opt = mean_opt(&t1, &grid)?;
-        rows.push(row::<1, 12, Thrower1d>(i, task, &t1, region, grid, opt, cfg, false)?);
+        rows.push(row::<1, 12, Thrower1d>(i, task, &t1, region, grid, opt, cfg, false, progress)?);
     }
     let region = Region::new(vec![0.0, 0.0], vec![2500.0, 1200.0]);
     let grid = query::grid(&region, [26, 13])?;
     let opt = mean_opt(&t2, &grid)?;
-    rows.push(row::<2, 18, Thrower2d>(3, "2d 2.5,1.2k", &t2, region, grid, opt, cfg, true)?);
+    rows.push(row::<2, 18, Thrower2d>(
+        3,
+        "2d 2.5,1.2k",
+        &t2,
+        region,
+        grid,
+        opt,
+        cfg,
+        true,
+        progress,
+    )?);
     Ok(Table2 { config: cfg.clone(), rows })
 }

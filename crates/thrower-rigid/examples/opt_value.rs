@@ -3,7 +3,8 @@
 //! optimum.
 //!
 //! `cargo run --release -p thrower-rigid --example opt_value -- [samples per goal]`
-//! (default 10 000; the acceptance run uses 1 000 000).
+//! `[samples per 2-d goal]` (default 10 000 and a tenth of it; the acceptance run used 1 000 000
+//! for 1-d).
 #![allow(clippy::print_stdout)]
 
 use std::time::Instant;

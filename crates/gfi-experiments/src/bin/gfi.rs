@@ -139,7 +139,17 @@ fn main() -> ExitCode {
                 return ExitCode::from(2);
             }
             let start = Instant::now();
-            let table = match table2::run(&cfg) {
+            // Drawn on stderr, and hidden by indicatif when stderr is not a terminal.
+            let bar = indicatif::ProgressBar::new(table2::job_count(&cfg));
+            bar.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{bar:40} {pos}/{len} learner runs [{elapsed}]",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            let result = table2::run_with_progress(&cfg, &|| bar.inc(1));
+            bar.finish_and_clear();
+            let table = match result {
                 Ok(t) => t,
                 Err(e) => {
                     eprintln!("error: {e}");
