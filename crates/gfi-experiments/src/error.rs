@@ -30,6 +30,9 @@ pub enum ExperimentError {
         /// Value.
         value: f64,
     },
+    /// A figure could not be drawn.
+    #[error("plot: {0}")]
+    Plot(String),
     /// A results file could not be encoded or decoded.
     #[error("results JSON: {0}")]
     Json(String),

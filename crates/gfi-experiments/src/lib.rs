@@ -4,11 +4,13 @@
 //! - [`table2`]: the paper's Table 2 (rigid throwers; Opt, GFI with and without range
 //!   expansion, RFI, Moore, RFI catch-up), many seeds per cell, parallel and bit-reproducible.
 //! - [`report`]: the JSON results file and the Markdown report beside the paper's numbers.
+//! - [`plots`]: learning curves, effort against distance, action profiles (PNG and SVG).
 //! - [`single`]: one learner on one task: run, resume, evaluate (the `gfi` tool's commands).
 //! - [`persist`]: crash-safe files for learner checkpoints.
 
 mod error;
 pub mod persist;
+pub mod plots;
 pub mod report;
 pub mod single;
 pub mod table2;

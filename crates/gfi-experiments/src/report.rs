@@ -113,11 +113,25 @@ pub fn markdown(t: &Table2, revision: &str, wall_seconds: f64) -> String {
         c.runs - 1
     );
     let _ = writeln!(s, "```json\n{}\n```\n", serde_json::to_string_pretty(c).unwrap_or_default());
-    let _ = writeln!(s, "Revision: `{revision}`. Wall time: {wall_seconds:.1} s.");
+    let _ = writeln!(s, "## Figures\n");
+    for r in &t.rows {
+        let slug: String =
+            r.task.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect();
+        let _ = write!(s, "- {}: ![learning curves](learning_{slug}.png)", r.task);
+        if r.opt_curve.first().is_some_and(|g| g.0.len() == 1) {
+            let _ = write!(
+                s,
+                " ![effort against distance](effort_{slug}.png) ![action profiles](profiles_{slug}.png)"
+            );
+        }
+        let _ = writeln!(s);
+    }
+    let _ = writeln!(s, "\nRevision: `{revision}`. Wall time: {wall_seconds:.1} s.");
     s
 }
 
-/// Writes `results.json` and `report.md` into `dir` (created if missing), atomically.
+/// Writes `results.json`, `report.md` and the figures (PNG and SVG) into `dir` (created if
+/// missing); the two text files atomically.
 pub fn write_outputs(
     t: &Table2,
     dir: &Path,
@@ -132,5 +146,5 @@ pub fn write_outputs(
     let json = serde_json::to_string_pretty(t).map_err(|e| ExperimentError::Json(e.to_string()))?;
     write_atomic(&dir.join("results.json"), json.as_bytes())?;
     write_atomic(&dir.join("report.md"), markdown(t, revision, wall_seconds).as_bytes())?;
-    Ok(())
+    crate::plots::write_plots(t, dir)
 }

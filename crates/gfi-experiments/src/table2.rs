@@ -140,6 +140,17 @@ impl Cell {
     }
 }
 
+/// The best table entry for one goal of the grid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Answer {
+    /// The goal (mm).
+    pub goal: Vec<f64>,
+    /// The entry's effort.
+    pub effort: f64,
+    /// Its landing error (mm).
+    pub error: f64,
+}
+
 /// One learner run: performance at each checkpoint, and its parts at the end.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Run {
@@ -149,6 +160,11 @@ pub struct Run {
     pub curve: Vec<(u64, f64)>,
     /// Final performance, error and effort parts.
     pub performance: gfi_core::Performance,
+    /// For the first run of each guided method: the best entry for every goal of the grid.
+    pub answers: Vec<Answer>,
+    /// For the first run of each guided method: the best entry's action for goals at 25, 50, 75
+    /// and 100 % of the first task dimension's range.
+    pub profiles: Vec<(f64, Vec<f64>)>,
 }
 
 /// One row of our table.
@@ -158,6 +174,8 @@ pub struct Row {
     pub task: String,
     /// Opt. value over the evaluation grid.
     pub opt: f64,
+    /// The per-goal optimum effort over the grid.
+    pub opt_curve: OptCurve,
     /// Goals of the grid.
     pub grid_size: usize,
     /// GFI (uniform goals) after `tries`.
@@ -263,6 +281,7 @@ fn run_one<const N: usize, const A: usize, P: Plant<N, A> + Clone>(
     stream: u64,
     checkpoints: &[u64],
     waist: bool,
+    first: bool,
 ) -> Result<Run, ExperimentError> {
     let mut p = plant.clone();
     let method = match which {
@@ -286,7 +305,25 @@ fn run_one<const N: usize, const A: usize, P: Plant<N, A> + Clone>(
         curve.push((c, query::performance(l.table(), grid, &penalty)?.penalty));
     }
     let performance = query::performance(l.table(), grid, &penalty)?;
-    Ok(Run { stream, curve, performance })
+    let guided = matches!(which, Which::Gfi | Which::GfiAre);
+    let (mut answers, mut profiles) = (Vec::new(), Vec::new());
+    if first && guided {
+        for g in grid {
+            let b = query::best_entry(l.table(), g, &penalty)?;
+            answers.push(Answer {
+                goal: g.to_vec(),
+                effort: l.table().entries()[b.index].effort,
+                error: b.error,
+            });
+        }
+        for f in [0.25, 0.5, 0.75, 1.0] {
+            let mut g = [0.0; N];
+            g[0] = region.lower[0] + f * (region.upper[0] - region.lower[0]);
+            let b = query::best_entry(l.table(), &g, &penalty)?;
+            profiles.push((g[0], l.table().entries()[b.index].action.to_vec()));
+        }
+    }
+    Ok(Run { stream, curve, performance, answers, profiles })
 }
 
 fn stream_of(row: usize, which: Which, run: usize) -> u64 {
@@ -306,7 +343,7 @@ fn row<const N: usize, const A: usize, P: Plant<N, A> + Clone + Sync>(
     plant: &P,
     region: Region,
     grid: Vec<[f64; N]>,
-    opt: f64,
+    (opt, opt_curve): (f64, OptCurve),
     cfg: &Table2Config,
     waist: bool,
     progress: &(dyn Fn() + Sync),
@@ -341,6 +378,7 @@ fn row<const N: usize, const A: usize, P: Plant<N, A> + Clone + Sync>(
                 stream_of(index, w, r),
                 checks,
                 waist,
+                r == 0,
             );
             progress();
             out
@@ -363,6 +401,7 @@ fn row<const N: usize, const A: usize, P: Plant<N, A> + Clone + Sync>(
     Ok(Row {
         task: task.to_owned(),
         opt,
+        opt_curve,
         grid_size: grid.len(),
         gfi,
         gfi_are,
@@ -377,10 +416,14 @@ fn row<const N: usize, const A: usize, P: Plant<N, A> + Clone + Sync>(
     })
 }
 
+/// Per-goal optimum efforts: (goal, effort).
+type OptCurve = Vec<(Vec<f64>, f64)>;
+
+/// The Opt. value over `grid` and the per-goal optima.
 fn mean_opt<const N: usize, const A: usize, T: thrower_rigid::optimum::Differentiable<N, A>>(
     t: &T,
     grid: &[[f64; N]],
-) -> Result<f64, ExperimentError> {
+) -> Result<(f64, OptCurve), ExperimentError> {
     let sols = optimum_curve(t, grid, &[], &OptimumConfig::default())?;
     let found: Vec<f64> = sols.iter().flatten().map(|s| s.effort).collect();
     if found.len() != grid.len() {
@@ -389,7 +432,8 @@ fn mean_opt<const N: usize, const A: usize, T: thrower_rigid::optimum::Different
             value: (grid.len() - found.len()) as f64,
         });
     }
-    Ok(found.iter().sum::<f64>() / found.len() as f64)
+    let curve = grid.iter().zip(&found).map(|(g, e)| (g.to_vec(), *e)).collect();
+    Ok((found.iter().sum::<f64>() / found.len() as f64, curve))
 }
 
 /// Number of learner runs [`run`] performs (for a progress bar).

@@ -42,3 +42,30 @@ fn catch_up_grid_is_logarithmic() {
     assert!(Table2Config { runs: 0, ..Table2Config::quick() }.runs == 0);
     assert!(run(&Table2Config { runs: 0, ..Table2Config::quick() }).is_err());
 }
+
+#[test]
+fn outputs_include_json_report_and_figures() {
+    let t = run(&small()).unwrap();
+    let dir = std::env::temp_dir().join(format!("gfi-outputs-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    gfi_experiments::report::write_outputs(&t, &dir, "test", 1.0).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap()).unwrap();
+    assert_eq!(json["rows"].as_array().unwrap().len(), 4);
+    let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(
+        md.contains("| 1d 2.5k |")
+            && md.contains("The paper's Table 2")
+            && md.contains("Master seed 1994")
+    );
+    for stem in ["learning_1d_2_5k", "learning_2d_2_5_1_2k", "effort_1d_10k", "profiles_1d_5k"] {
+        let png = std::fs::read(dir.join(format!("{stem}.png"))).unwrap();
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{stem}.png");
+        let svg = std::fs::read_to_string(dir.join(format!("{stem}.svg"))).unwrap();
+        assert!(svg.contains("<svg") && svg.contains("<text"), "{stem}.svg");
+    }
+    // The learned 1-d table has an answer for every goal of the grid.
+    assert_eq!(t.rows[0].runs_gfi[0].answers.len(), 101);
+    assert_eq!(t.rows[0].opt_curve.len(), 101);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
