@@ -163,12 +163,12 @@ pub fn run_new(
     if task == Task::TwoD {
         let mut plant = Thrower2d::new(RigidConfig::default())?;
         let mut l = Learner::<2, 18>::new(config_for::<18>(task, kind, seed, &t2), plant.bounds())?;
-        l.seed(&mut plant, &ramps::<18>(&t2.seed_ramps, true))?;
+        l.seed(&mut plant, &ramps::<18>(&t2.seed_ramps, t2.seed_elbow_ratio, true))?;
         drive(&mut l, &mut plant, trials, state, checkpoint_every)
     } else {
         let mut plant = Thrower1d::new(RigidConfig::default())?;
         let mut l = Learner::<1, 12>::new(config_for::<12>(task, kind, seed, &t2), plant.bounds())?;
-        l.seed(&mut plant, &ramps::<12>(&t2.seed_ramps, false))?;
+        l.seed(&mut plant, &ramps::<12>(&t2.seed_ramps, t2.seed_elbow_ratio, false))?;
         drive(&mut l, &mut plant, trials, state, checkpoint_every)
     }
 }

@@ -63,8 +63,11 @@ pub struct Table2Config {
     pub rfi_arm_box: [f64; 2],
     /// RFI box for the waist (rad/s).
     pub rfi_waist_box: [f64; 2],
-    /// Teacher seeds: shoulder-only ramps v_k = c·k/6 for these c (rad/s).
+    /// Teacher seeds: shoulder ramps v_k = c·k/6 for these c (rad/s).
     pub seed_ramps: Vec<f64>,
+    /// The seeds' elbow ramp as a multiple of the shoulder ramp (0: shoulder only, the spec's
+    /// default; the spec's second prototype found 0.5 a large lever at 5k).
+    pub seed_elbow_ratio: f64,
     /// Learning-curve checkpoints (executions).
     pub checkpoints: Vec<u64>,
 }
@@ -84,6 +87,7 @@ impl Table2Config {
             rfi_arm_box: [0.0, 3.0],
             rfi_waist_box: [0.0, 1.0],
             seed_ramps: vec![-1.0, -1.5, -2.0],
+            seed_elbow_ratio: 0.0,
             checkpoints: vec![10, 20, 50, 100, 200],
         }
     }
@@ -234,14 +238,17 @@ pub fn catch_up_grid(tries: u64, max: u64) -> Vec<u64> {
     out
 }
 
-/// The teacher seeds: shoulder-only ramps v_k = c·k/6 (the waist, if any, at rest).
-pub(crate) fn ramps<const A: usize>(c: &[f64], waist: bool) -> Vec<[f64; A]> {
+/// The teacher seeds: shoulder ramps v_k = c·k/6, elbow ramps `elbow_ratio` times those (the
+/// waist, if any, at rest).
+pub(crate) fn ramps<const A: usize>(c: &[f64], elbow_ratio: f64, waist: bool) -> Vec<[f64; A]> {
     c.iter()
         .map(|&c| {
             let mut a = [0.0; A];
             let off = if waist { STEPS } else { 0 };
             for k in 0..STEPS {
-                a[off + k] = c * (k + 1) as f64 / STEPS as f64;
+                let v = c * (k + 1) as f64 / STEPS as f64;
+                a[off + k] = v;
+                a[off + STEPS + k] = elbow_ratio * v;
             }
             a
         })
@@ -295,7 +302,7 @@ fn run_one<const N: usize, const A: usize, P: Plant<N, A> + Clone>(
         lc.goal = GoalChoice::RangeExpansion { axis: 0, step_fraction: cfg.are_step_fraction };
     }
     let mut l = Learner::<N, A>::new(lc, p.bounds())?;
-    l.seed(&mut p, &ramps::<A>(&cfg.seed_ramps, waist))?;
+    l.seed(&mut p, &ramps::<A>(&cfg.seed_ramps, cfg.seed_elbow_ratio, waist))?;
     let penalty = Penalty::default();
     let mut curve = Vec::with_capacity(checkpoints.len());
     for &c in checkpoints {
@@ -455,28 +462,29 @@ pub fn run_with_progress(
     cfg.validate()?;
     let t1 = Thrower1d::new(RigidConfig::default())?;
     let t2 = Thrower2d::new(RigidConfig::default())?;
-    let mut rows = Vec::new();
-    for (i, (task, range)) in
-        [("1d 2.5k", 2500.0), ("1d 5k", 5000.0), ("1d 10k", 10000.0)].into_iter().enumerate()
-    {
-        let region = Region::new(vec![0.0], vec![range]);
-        let grid = query::grid(&region, [101])?;
-        let opt = mean_opt(&t1, &grid)?;
-        rows.push(row::<1, 12, Thrower1d>(i, task, &t1, region, grid, opt, cfg, false, progress)?);
-    }
-    let region = Region::new(vec![0.0, 0.0], vec![2500.0, 1200.0]);
-    let grid = query::grid(&region, [26, 13])?;
-    let opt = mean_opt(&t2, &grid)?;
-    rows.push(row::<2, 18, Thrower2d>(
-        3,
-        "2d 2.5,1.2k",
-        &t2,
-        region,
-        grid,
-        opt,
-        cfg,
-        true,
-        progress,
-    )?);
+    let ranges = [("1d 2.5k", 2500.0), ("1d 5k", 5000.0), ("1d 10k", 10000.0)];
+    // Rows run in parallel too (their runs are already independent); results keep row order.
+    let (one_d, two_d) = rayon::join(
+        || {
+            ranges
+                .par_iter()
+                .enumerate()
+                .map(|(i, &(task, range))| {
+                    let region = Region::new(vec![0.0], vec![range]);
+                    let grid = query::grid(&region, [101])?;
+                    let opt = mean_opt(&t1, &grid)?;
+                    row::<1, 12, Thrower1d>(i, task, &t1, region, grid, opt, cfg, false, progress)
+                })
+                .collect::<Result<Vec<Row>, ExperimentError>>()
+        },
+        || {
+            let region = Region::new(vec![0.0, 0.0], vec![2500.0, 1200.0]);
+            let grid = query::grid(&region, [26, 13])?;
+            let opt = mean_opt(&t2, &grid)?;
+            row::<2, 18, Thrower2d>(3, "2d 2.5,1.2k", &t2, region, grid, opt, cfg, true, progress)
+        },
+    );
+    let mut rows = one_d?;
+    rows.push(two_d?);
     Ok(Table2 { config: cfg.clone(), rows })
 }

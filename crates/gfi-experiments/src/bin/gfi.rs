@@ -45,6 +45,15 @@ enum Command {
         /// ARE step as a fraction of the range.
         #[arg(long)]
         are_step: Option<f64>,
+        /// Teacher seeds' elbow ramp as a multiple of the shoulder ramp.
+        #[arg(long)]
+        seed_elbow_ratio: Option<f64>,
+        /// Local-modification candidates per iteration.
+        #[arg(long)]
+        local_candidates: Option<usize>,
+        /// Combination candidates per iteration.
+        #[arg(long)]
+        combination_candidates: Option<usize>,
     },
     /// Run one learner on one task and save its state.
     Run {
@@ -118,7 +127,19 @@ fn report_summary(r: Result<single::Summary, ExperimentError>) -> ExitCode {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Table2 { quick, runs, seed, out, revision, threads, spread_scale, are_step } => {
+        Command::Table2 {
+            quick,
+            runs,
+            seed,
+            out,
+            revision,
+            threads,
+            spread_scale,
+            are_step,
+            seed_elbow_ratio,
+            local_candidates,
+            combination_candidates,
+        } => {
             let mut cfg = if quick { Table2Config::quick() } else { Table2Config::full() };
             if let Some(r) = runs {
                 cfg.runs = r;
@@ -131,6 +152,15 @@ fn main() -> ExitCode {
             }
             if let Some(v) = are_step {
                 cfg.are_step_fraction = v;
+            }
+            if let Some(v) = seed_elbow_ratio {
+                cfg.seed_elbow_ratio = v;
+            }
+            if let Some(v) = local_candidates {
+                cfg.local_candidates = v;
+            }
+            if let Some(v) = combination_candidates {
+                cfg.combination_candidates = v;
             }
             if let Some(n) = threads
                 && let Err(e) = rayon::ThreadPoolBuilder::new().num_threads(n).build_global()
