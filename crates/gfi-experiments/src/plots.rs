@@ -11,12 +11,14 @@ use crate::error::ExperimentError;
 use crate::table2::{Row, Table2};
 
 const FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
-const COLORS: [RGBColor; 6] = [
+const COLORS: [RGBColor; 8] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
     RGBColor(214, 39, 40),
     RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
     RGBColor(90, 90, 90),
 ];
 
@@ -49,10 +51,11 @@ where
 {
     root.fill(&WHITE).map_err(plot_err)?;
     let all = chart.series.iter().flat_map(|s| s.points.iter());
-    let (mut x0, mut x1, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64, 0.0f64);
     for &(x, y) in all {
         x0 = x0.min(x);
         x1 = x1.max(x);
+        y0 = y0.min(y);
         y1 = y1.max(y);
     }
     if !(x0.is_finite() && x1.is_finite()) {
@@ -61,20 +64,27 @@ where
     if x1 <= x0 {
         x1 = x0 + 1.0;
     }
-    let y1 = if y1 > 0.0 { y1 * 1.08 } else { 1.0 };
+    let pad = 0.08 * (y1 - y0).max(1e-9);
+    let (y0, y1) = (if y0 < 0.0 { y0 - pad } else { 0.0 }, y1 + pad);
     let mut c = ChartBuilder::on(&root)
         .caption(&chart.title, ("sans-serif", 22))
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(60)
-        .build_cartesian_2d(x0..x1, 0.0..y1)
+        .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(plot_err)?;
     let log_x = chart.log_x;
     c.configure_mesh()
         .x_desc(chart.x_label)
         .y_desc(chart.y_label)
         .x_label_formatter(&|v| {
-            if log_x { format!("{:.0}", 10f64.powf(*v)) } else { format!("{v:.0}") }
+            if log_x {
+                format!("{:.0}", 10f64.powf(*v))
+            } else if v.abs() >= 100.0 || v.fract() == 0.0 {
+                format!("{v:.0}")
+            } else {
+                format!("{v:.1}")
+            }
         })
         .label_style(("sans-serif", 14))
         .draw()
@@ -206,16 +216,10 @@ fn profiles(row: &Row) -> Option<Chart> {
             });
         }
     }
-    // The chart's y axis starts at 0: shift by the velocity limit and say so.
-    for s in &mut series {
-        for p in &mut s.points {
-            p.1 += 6.0;
-        }
-    }
     Some(Chart {
         title: format!("{}: learned joint-velocity profiles (GFI run 0)", row.task),
         x_label: "step (200 ms each)",
-        y_label: "joint velocity + 6 (rad/s)",
+        y_label: "joint velocity (rad/s)",
         log_x: false,
         series,
     })

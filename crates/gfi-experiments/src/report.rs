@@ -98,6 +98,10 @@ pub fn markdown(t: &Table2, revision: &str, wall_seconds: f64) -> String {
             if catch_ok { "holds" } else { "**fails**" },
         );
     }
+    let _ = writeln!(
+        s,
+        "\nWhere a target fails, `docs/reproduction.md` says why and which parameters move the numbers."
+    );
     let _ = writeln!(s, "\n## RFI catch-up curves (mean performance by total tries)\n");
     for r in &t.rows {
         let pts: Vec<String> =
