@@ -71,11 +71,19 @@ fn main() {
     let mean = found.iter().map(|s| s.effort).sum::<f64>() / found.len() as f64;
     let t_opt = now.elapsed();
     let now = Instant::now();
-    let per_goal = (samples / 10).max(1);
-    let beaten = found
-        .iter()
-        .filter(|s| random_search(&t2, &s.goal, per_goal, 17, 1e-3) < s.effort - 1e-6)
-        .count();
+    let per_goal =
+        std::env::args().nth(2).and_then(|s| s.parse().ok()).unwrap_or((samples / 10).max(1));
+    let (a, b) = found.split_at(found.len() / 2);
+    let count = |part: &[&thrower_rigid::optimum::OptimalThrow<2, 18>]| {
+        part.iter()
+            .filter(|s| random_search(&t2, &s.goal, per_goal, 17, 1e-3) < s.effort - 1e-6)
+            .count()
+    };
+    let beaten = std::thread::scope(|sc| {
+        let h = sc.spawn(|| count(a));
+        let r = count(b);
+        h.join().expect("worker thread") + r
+    });
     println!(
         "2d: Opt = {mean:.2} over {}/338 goals ({t_opt:?}); random search {per_goal}/goal: beaten {beaten} ({:?})",
         found.len(),
