@@ -36,7 +36,7 @@ impl<S: State> Dense<S> {
     }
 
     /// Writes the interpolated state at `t` into `out`. Meant for `t` inside the step; outside
-    /// it extrapolates.
+    /// it extrapolates. A runtime-sized `out` of another length gets the common prefix.
     #[inline]
     pub fn eval_into(&self, t: f64, out: &mut S) {
         let theta = (t - self.t_old) / self.h;
@@ -45,7 +45,8 @@ impl<S: State> Dense<S> {
         let (c1, c2, c3, c4, c5) =
             (c1.as_slice(), c2.as_slice(), c3.as_slice(), c4.as_slice(), c5.as_slice());
         let out = out.as_mut_slice();
-        for i in 0..out.len() {
+        let n = out.len().min(c1.len());
+        for i in 0..n {
             out[i] = c1[i] + theta * (c2[i] + theta1 * (c3[i] + theta * (c4[i] + theta1 * c5[i])));
         }
     }

@@ -19,9 +19,13 @@ pub trait State: Clone {
     fn dim(&self) -> usize {
         self.as_slice().len()
     }
-    /// Copies `other` into `self` (same length).
+    /// Copies `other` into `self`. Runtime-sized states of different lengths (a caller's
+    /// mistake the solver cannot rule out for observer buffers) copy their common prefix
+    /// rather than panic.
     fn copy_from_state(&mut self, other: &Self) {
-        self.as_mut_slice().copy_from_slice(other.as_slice());
+        let (dst, src) = (self.as_mut_slice(), other.as_slice());
+        let n = dst.len().min(src.len());
+        dst[..n].copy_from_slice(&src[..n]);
     }
 }
 

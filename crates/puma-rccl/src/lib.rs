@@ -15,8 +15,8 @@
 //! // Two joints, six 200 ms steps, quintic blends of half-width 50 ms.
 //! let v = [1.0, -0.5, 2.0, 2.5, -1.0, 1.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
 //! let s = VelocitySchedule::paper_default(&[0.0, 0.0], &v, Interpolation::default())?;
-//! assert!((s.final_position(0) - 0.2 * 5.5).abs() < 1e-15);
-//! let mid = s.joint_state(0, 0.3);
+//! assert!((s.final_position(0)? - 0.2 * 5.5).abs() < 1e-15);
+//! let mid = s.joint_state(0, 0.3)?;
 //! assert_eq!(mid.qd, -0.5);
 //! # Ok::<(), puma_rccl::PumaError>(())
 //! ```

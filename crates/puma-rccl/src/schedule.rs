@@ -277,8 +277,22 @@ impl VelocitySchedule {
     pub fn start(&self) -> &[f64] {
         &self.start
     }
+    fn check_joint(&self, j: usize) -> Result<(), PumaError> {
+        if j < self.joints {
+            Ok(())
+        } else {
+            Err(PumaError::DimensionMismatch { what: "joint index", expected: self.joints, got: j })
+        }
+    }
+
     /// Setpoint of joint `j` during step `s` (0 outside the steps).
-    pub fn setpoint(&self, j: usize, s: isize) -> f64 {
+    pub fn setpoint(&self, j: usize, s: isize) -> Result<f64, PumaError> {
+        self.check_joint(j)?;
+        Ok(self.sp(j, s))
+    }
+
+    #[inline]
+    fn sp(&self, j: usize, s: isize) -> f64 {
         if s < 0 || s as usize >= self.steps {
             0.0
         } else {
@@ -290,8 +304,9 @@ impl VelocitySchedule {
         &self.setpoints
     }
     /// The final position of joint `j`: q0 + T·Σ v (the same for every interpolation).
-    pub fn final_position(&self, j: usize) -> f64 {
-        self.boundary[j * (self.steps + 1) + self.steps]
+    pub fn final_position(&self, j: usize) -> Result<f64, PumaError> {
+        self.check_joint(j)?;
+        Ok(self.boundary[j * (self.steps + 1) + self.steps])
     }
 
     fn tau(&self) -> f64 {
@@ -310,8 +325,13 @@ impl VelocitySchedule {
     /// State of joint `j` (< [`VelocitySchedule::joints`]) at time `t`, in closed form. No
     /// allocation. Before the motion the joint rests at its start, after it at its final
     /// position.
+    pub fn joint_state(&self, j: usize, t: f64) -> Result<JointState, PumaError> {
+        self.check_joint(j)?;
+        Ok(self.state(j, t))
+    }
+
     #[inline]
-    pub fn joint_state(&self, j: usize, t: f64) -> JointState {
+    fn state(&self, j: usize, t: f64) -> JointState {
         let n = self.steps;
         let big_t = self.step_time;
         let tau = self.tau();
@@ -328,8 +348,8 @@ impl VelocitySchedule {
         // Nearest boundary b and, for the blends, whether t lies inside its blend.
         let b = ((t / big_t).round().max(0.0) as usize).min(n);
         let tb = b as f64 * big_t;
-        let v_before = self.setpoint(j, b as isize - 1);
-        let v_after = self.setpoint(j, b as isize);
+        let v_before = self.sp(j, b as isize - 1);
+        let v_after = self.sp(j, b as isize);
         let pwc = matches!(self.interpolation, Interpolation::PiecewiseConstant);
         if !pwc && (t - tb).abs() < tau {
             let u = (t - tb + tau) / (2.0 * tau);
@@ -350,7 +370,7 @@ impl VelocitySchedule {
         }
         // Constant velocity inside step s.
         let s = ((t / big_t).floor().max(0.0) as usize).min(n - 1);
-        let v = self.setpoint(j, s as isize);
+        let v = self.sp(j, s as isize);
         let q = bnd[s] + v * (t - s as f64 * big_t);
         JointState { q, qd: v, qdd: 0.0, jerk: if pwc { None } else { Some(0.0) } }
     }
@@ -377,7 +397,7 @@ impl VelocitySchedule {
             }
         }
         for j in 0..self.joints {
-            let s = self.joint_state(j, t);
+            let s = self.state(j, t);
             q[j] = s.q;
             qd[j] = s.qd;
             qdd[j] = s.qdd;
@@ -392,8 +412,7 @@ impl VelocitySchedule {
         let mut e = 0.0;
         for j in 0..self.joints {
             for b in 0..=self.steps {
-                let a = (self.setpoint(j, b as isize) - self.setpoint(j, b as isize - 1))
-                    / self.step_time;
+                let a = (self.sp(j, b as isize) - self.sp(j, b as isize - 1)) / self.step_time;
                 e += a * a;
             }
         }
@@ -409,7 +428,7 @@ impl VelocitySchedule {
         let mut e = 0.0;
         for j in 0..self.joints {
             for b in 0..=self.steps {
-                let dv = self.setpoint(j, b as isize) - self.setpoint(j, b as isize - 1);
+                let dv = self.sp(j, b as isize) - self.sp(j, b as isize - 1);
                 e += dv * dv * c / w;
             }
         }

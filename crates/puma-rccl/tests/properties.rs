@@ -105,10 +105,10 @@ proptest! {
             let mut sum = 0.0;
             for k in 0..6 { sum += v[j * 6 + k]; }
             let want = q0[j] + 0.2 * sum;
-            prop_assert_eq!(s.final_position(j), want);
-            prop_assert_eq!(s.joint_state(j, t_end).q, want);
-            prop_assert_eq!(s.joint_state(j, t_end + 1.0).q, want);
-            prop_assert_eq!(s.joint_state(j, t_end + 1.0).qd, 0.0);
+            prop_assert_eq!(s.final_position(j).unwrap(), want);
+            prop_assert_eq!(s.joint_state(j, t_end).unwrap().q, want);
+            prop_assert_eq!(s.joint_state(j, t_end + 1.0).unwrap().q, want);
+            prop_assert_eq!(s.joint_state(j, t_end + 1.0).unwrap().qd, 0.0);
         }
     }
 
@@ -128,7 +128,7 @@ proptest! {
             let peak_a = 2.0 * scale * 1.875 / (2.0 * tau);
             for i in 0..=n {
                 let t = t0 - 0.1 + i as f64 * dt;
-                let (a, b) = (s.joint_state(j, t - eps), s.joint_state(j, t + eps));
+                let (a, b) = (s.joint_state(j, t - eps).unwrap(), s.joint_state(j, t + eps).unwrap());
                 // Position, velocity (and acceleration for both blends) continuous: the jump
                 // over 2 eps is bounded by the next derivative times 2 eps.
                 prop_assert!((a.q - b.q).abs() < 3.0 * eps * scale, "q jump at {}", t);
@@ -141,7 +141,7 @@ proptest! {
                     prop_assert!((ja - jb).abs() < 3.0 * eps * snap, "jerk jump at {}", t);
                 }
                 // qd is the derivative of q; qdd of qd.
-                let c = s.joint_state(j, t);
+                let c = s.joint_state(j, t).unwrap();
                 let qd_fd = (b.q - a.q) / (2.0 * eps);
                 prop_assert!((c.qd - qd_fd).abs() < 1e-5 * scale, "qd at {}", t);
                 let qdd_fd = (b.qd - a.qd) / (2.0 * eps);
@@ -162,7 +162,7 @@ proptest! {
         let (t0, t1) = s.span();
         for i in 0..=3000 {
             let t = t0 + (t1 - t0) * i as f64 / 3000.0;
-            let x = s.joint_state(0, t).q;
+            let x = s.joint_state(0, t).unwrap().q;
             prop_assert!(x >= lo - 1e-12 && x <= hi + 1e-12, "q({}) = {} outside [{}, {}]", t, x, lo, hi);
         }
     }
@@ -175,17 +175,17 @@ proptest! {
         let s = VelocitySchedule::paper_default(&[0.0], &v, interp).unwrap();
         let mut max_dv = 0.0f64;
         for b in 0..=6 {
-            max_dv = max_dv.max((s.setpoint(0, b) - s.setpoint(0, b - 1)).abs());
+            max_dv = max_dv.max((s.setpoint(0, b).unwrap() - s.setpoint(0, b - 1).unwrap()).abs());
         }
         let want = peak_blend_slope(interp).unwrap() * max_dv / (2.0 * tau);
         // The peak sits at each blend's centre, the boundary itself.
-        let peak = (0..=6).map(|b| s.joint_state(0, b as f64 * 0.2).qdd.abs()).fold(0.0, f64::max);
+        let peak = (0..=6).map(|b| s.joint_state(0, b as f64 * 0.2).unwrap().qdd.abs()).fold(0.0, f64::max);
         prop_assert!((peak - want).abs() <= 1e-12 * want.max(1.0), "{} vs {}", peak, want);
         // Nowhere larger.
         let (t0, t1) = s.span();
         for i in 0..2000 {
             let t = t0 + (t1 - t0) * i as f64 / 2000.0;
-            prop_assert!(s.joint_state(0, t).qdd.abs() <= want * (1.0 + 1e-12));
+            prop_assert!(s.joint_state(0, t).unwrap().qdd.abs() <= want * (1.0 + 1e-12));
         }
     }
 
@@ -202,7 +202,7 @@ proptest! {
                 let (a, c) = (b as f64 * 0.2 - tau, b as f64 * 0.2 + tau);
                 let m = 2000;
                 let h = (c - a) / m as f64;
-                let f = |t: f64| { let x = s.joint_state(j, t).qdd; x * x };
+                let f = |t: f64| { let x = s.joint_state(j, t).unwrap().qdd; x * x };
                 let mut acc = f(a) + f(c);
                 for i in 1..m { acc += if i % 2 == 1 { 4.0 } else { 2.0 } * f(a + i as f64 * h); }
                 quad += acc * h / 3.0;
@@ -222,8 +222,10 @@ fn reference_note_example() {
         [(Interpolation::Cubic { tau: 0.05 }, 52.5), (Interpolation::Quintic { tau: 0.05 }, 65.625)]
     {
         let s = VelocitySchedule::paper_default(&[0.0], &v, interp).unwrap();
-        assert!((s.final_position(0) - 1.1).abs() < 1e-15);
-        let got = (0..=6).map(|b| s.joint_state(0, b as f64 * 0.2).qdd.abs()).fold(0.0, f64::max);
+        assert!((s.final_position(0).unwrap() - 1.1).abs() < 1e-15);
+        let got = (0..=6)
+            .map(|b| s.joint_state(0, b as f64 * 0.2).unwrap().qdd.abs())
+            .fold(0.0, f64::max);
         assert!((got - peak).abs() < 1e-9, "{got} vs {peak}");
     }
 }
@@ -249,8 +251,8 @@ fn piecewise_constant_positions_are_exact_at_boundaries() {
     let mut q = 0.1;
     let mut sum = 0.0;
     for (k, vk) in v.iter().enumerate() {
-        assert_eq!(s.joint_state(0, k as f64 * 0.2).q, q, "boundary {k}");
-        assert_eq!(s.joint_state(0, k as f64 * 0.2 + 0.1).qd, *vk);
+        assert_eq!(s.joint_state(0, k as f64 * 0.2).unwrap().q, q, "boundary {k}");
+        assert_eq!(s.joint_state(0, k as f64 * 0.2 + 0.1).unwrap().qd, *vk);
         sum += vk;
         q = 0.1 + 0.2 * sum;
     }
@@ -275,8 +277,8 @@ fn limits_reject_naming_joint_step_and_value() {
     let clipped = s.enforce_limits(&limits, LimitPolicy::Clip).unwrap();
     assert_eq!(clipped.len(), 1);
     assert_eq!((clipped[0].joint, clipped[0].step, clipped[0].from), (0, 3, 2.0));
-    assert!((s.setpoint(0, 3) - 95f64.to_radians()).abs() < 1e-15);
-    assert!((s.final_position(0) - (0.5 + 0.2 * 95f64.to_radians())).abs() < 1e-15);
+    assert!((s.setpoint(0, 3).unwrap() - 95f64.to_radians()).abs() < 1e-15);
+    assert!((s.final_position(0).unwrap() - (0.5 + 0.2 * 95f64.to_radians())).abs() < 1e-15);
 
     // Position: joint 3 (index 1 here) range is [-225, 45] deg; drive it past 45 deg.
     let mut v = [0.0; 12];
@@ -294,7 +296,7 @@ fn limits_reject_naming_joint_step_and_value() {
     }
     let clipped = s.enforce_limits(&limits, LimitPolicy::Clip).unwrap();
     assert!(clipped.iter().all(|c| c.joint == 1 && !c.velocity_limit));
-    assert!((s.final_position(1) - 45f64.to_radians()).abs() < 1e-12);
+    assert!((s.final_position(1).unwrap() - 45f64.to_radians()).abs() < 1e-12);
 }
 
 #[test]
@@ -370,4 +372,20 @@ fn puma760_reach_is_a2_plus_d4_plus_flange() {
         .unwrap();
     assert!((s.position.x - (0.650 + 0.600 + 0.125)).abs() < 1e-12, "{}", s.position);
     assert!((s.position.y + 0.190).abs() < 1e-12);
+}
+
+#[test]
+fn joint_indices_outside_the_schedule_are_typed_errors() {
+    let s =
+        VelocitySchedule::paper_default(&[0.0, 0.0], &[0.5; 12], Interpolation::default()).unwrap();
+    for r in [
+        s.joint_state(2, 0.1).map(|_| ()),
+        s.setpoint(7, 0).map(|_| ()),
+        s.final_position(2).map(|_| ()),
+    ] {
+        assert!(matches!(
+            r,
+            Err(PumaError::DimensionMismatch { what: "joint index", expected: 2, .. })
+        ));
+    }
 }

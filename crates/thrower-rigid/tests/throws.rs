@@ -61,7 +61,7 @@ fn independent(cfg: &RigidConfig, a: &[f64], joints: usize) -> [f64; 2] {
     let mut q = cfg.start;
     let mut w = [0.0; 3];
     for j in 0..joints {
-        let st = s.joint_state(j, t_rel);
+        let st = s.joint_state(j, t_rel).unwrap();
         let aj = if joints == 2 { j + 1 } else { j };
         q[aj] = st.q;
         w[aj] = st.qd;
