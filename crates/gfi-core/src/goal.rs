@@ -44,13 +44,16 @@ impl Region {
         Ok(())
     }
 
-    /// Whether `p` lies in the region.
+    /// Whether `p` lies in the region (a region of another dimension contains nothing).
     pub fn contains<const N: usize>(&self, p: &[f64; N]) -> bool {
-        (0..N).all(|k| p[k] >= self.lower[k] && p[k] <= self.upper[k])
+        self.lower.len() == N
+            && self.upper.len() == N
+            && (0..N).all(|k| p[k] >= self.lower[k] && p[k] <= self.upper[k])
     }
 
     /// The first component of `p` outside the region, as an error.
     pub fn check_goal<const N: usize>(&self, p: &[f64; N]) -> Result<(), GfiError> {
+        self.validate(N)?;
         for k in 0..N {
             if !p[k].is_finite() {
                 return Err(GfiError::NonFinite { what: "goal", index: k, value: p[k] });
