@@ -139,7 +139,9 @@ impl GoalChoice {
         region: &Region,
         table: &Table<N, M>,
         rng: &mut GfiRng,
-    ) -> [f64; N] {
+    ) -> Result<[f64; N], GfiError> {
+        region.validate(N)?;
+        self.validate(N)?;
         let mut hi: [f64; N] = std::array::from_fn(|k| region.upper[k]);
         let reach = |axis: usize| table.reach(axis);
         match self {
@@ -155,6 +157,6 @@ impl GoalChoice {
                 hi[*axis] = r + (step_fraction * r.abs()).max(*min_step);
             }
         }
-        std::array::from_fn(|k| uniform(rng, region.lower[k], hi[k]))
+        Ok(std::array::from_fn(|k| uniform(rng, region.lower[k], hi[k])))
     }
 }

@@ -530,7 +530,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         if self.table.successes() == 0 {
             return Err(GfiError::EmptyTable);
         }
-        let goal = self.config.goal.choose(&self.config.region, &self.table, &mut self.rng);
+        let goal = self.config.goal.choose(&self.config.region, &self.table, &mut self.rng)?;
         let penalty = self.config.penalty;
         let mut candidates = std::mem::take(&mut self.candidates);
         candidates.clear();
