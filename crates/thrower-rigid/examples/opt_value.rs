@@ -2,7 +2,7 @@
 //! 2-d), with the minimum-effort curve and a random-search verification of every per-goal
 //! optimum.
 //!
-//! `cargo run --release -p thrower-rigid --example opt_value -- [samples per goal]`
+//! `cargo run --release -p thrower-rigid --example opt_value -- [samples per 1-d goal]`
 //! `[samples per 2-d goal]` (default 10 000 and a tenth of it; the acceptance run used 1 000 000
 //! for 1-d).
 #![allow(clippy::print_stdout)]
