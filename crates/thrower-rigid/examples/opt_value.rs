@@ -3,8 +3,8 @@
 //! optimum.
 //!
 //! `cargo run --release -p thrower-rigid --example opt_value -- [samples per 1-d goal]`
-//! `[samples per 2-d goal]` (default 10 000 and a tenth of it; the acceptance run used 1 000 000
-//! for 1-d).
+//! `[samples per 2-d goal]` (defaults 10 000 and a tenth of the first; the acceptance run used
+//! 1 000 000 for both).
 #![allow(clippy::print_stdout)]
 
 use std::time::Instant;
