@@ -333,7 +333,8 @@ pub struct Learner<const N: usize, const M: usize> {
     /// Running medians of |Δresult_k| / d (one per task dimension) and |Δeffort| / d.
     pub(crate) sensitivity: Vec<RunningMedian>,
     // Scratch, reused across iterations.
-    candidates: Vec<([f64; M], Origin)>,
+    /// Candidates: action, origin, and a stored entry near it (`usize::MAX`: none known).
+    candidates: Vec<([f64; M], Origin, usize)>,
     pool: Vec<Scored>,
     weights: Vec<f64>,
     members: Vec<usize>,
@@ -573,7 +574,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                     let a: [f64; M] = std::array::from_fn(|i| {
                         uniform(&mut self.rng, self.bounds.lower[i], self.bounds.upper[i])
                     });
-                    candidates.push((a, Origin::Uniform));
+                    candidates.push((a, Origin::Uniform, usize::MAX));
                 }
             }
             Method::Rfi(_) => {}
@@ -586,8 +587,9 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         let sens = self.sensitivities();
         let mut best: Option<(usize, f64, f64)> = None; // (candidate, log p, predicted penalty)
         let mut fallback: Option<(usize, f64)> = None; // lowest predicted effort
-        for (ci, (a, _)) in candidates.iter().enumerate() {
-            let (log_p, pred_pen, pred_eff) = self.score(plant, a, &goal, &screen, &sens, &penalty);
+        for (ci, (a, _, hint)) in candidates.iter().enumerate() {
+            let (log_p, pred_pen, pred_eff) =
+                self.score(plant, a, *hint, &goal, &screen, &sens, &penalty);
             if fallback.is_none_or(|(_, e)| pred_eff < e) {
                 fallback = Some((ci, pred_eff));
             }
@@ -611,7 +613,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                 return Err(GfiError::EmptyTable);
             }
         };
-        let (action, origin) = candidates[chosen];
+        let (action, origin, _) = candidates[chosen];
         self.candidates = candidates;
         self.execute(plant, action, origin, Some(goal), Some(log_p), count)
     }
@@ -622,7 +624,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         count: usize,
         sigma_fraction: f64,
         widths: &[f64; M],
-        out: &mut Vec<([f64; M], Origin)>,
+        out: &mut Vec<([f64; M], Origin, usize)>,
     ) {
         let a0 = self.table.entries()[base].action;
         for _ in 0..count {
@@ -631,11 +633,16 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                 a[i] += sigma_fraction * widths[i] * standard_normal(&mut self.rng);
             }
             self.bounds.clip(&mut a);
-            out.push((a, Origin::LocalModification));
+            out.push((a, Origin::LocalModification, base));
         }
     }
 
-    fn combinations(&mut self, g: &GfiConfig, goal: &[f64; N], out: &mut Vec<([f64; M], Origin)>) {
+    fn combinations(
+        &mut self,
+        g: &GfiConfig,
+        goal: &[f64; N],
+        out: &mut Vec<([f64; M], Origin, usize)>,
+    ) {
         let pool_len = self.pool.len();
         if pool_len < N + 1 {
             return;
@@ -688,7 +695,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                 }
             }
             self.bounds.clip(&mut a);
-            out.push((a, Origin::Combination));
+            out.push((a, Origin::Combination, self.members[0]));
         }
     }
 
@@ -697,12 +704,18 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         &self,
         plant: &P,
         a: &[f64; M],
+        hint: usize,
         goal: &[f64; N],
         screen: &ScreenConfig,
         sens: &[f64],
         penalty: &Penalty,
     ) -> (f64, f64, f64) {
-        let Some((nn, d)) = self.table.nearest_action(a) else {
+        let nearest = if hint == usize::MAX {
+            self.table.nearest_action(a)
+        } else {
+            self.table.nearest_action_near(a, hint)
+        };
+        let Some((nn, d)) = nearest else {
             return (f64::NEG_INFINITY, f64::INFINITY, f64::INFINITY);
         };
         let e = &self.table.entries()[nn];

@@ -177,6 +177,26 @@ impl<const N: usize, const M: usize> Table<N, M> {
         self.action_tree.nearest_neighbor(&q).map(|it| (it.data as usize, dist(&it.geom().c, &q.c)))
     }
 
+    /// [`Table::nearest_action`] when a stored entry `hint` near `a` is known (the entry a
+    /// candidate was made from): only the ball through `hint` is searched. Ties are broken by
+    /// the lower index. Falls back to the full search when `hint` has no result.
+    pub(crate) fn nearest_action_near(&self, a: &[f64; M], hint: usize) -> Option<(usize, f64)> {
+        let q = self.scaled(a);
+        let Some(h) = self.entries.get(hint).filter(|e| e.result.is_some()) else {
+            return self.nearest_action(a);
+        };
+        let r = dist(&self.scaled(&h.action).c, &q.c);
+        let mut best = (hint, r);
+        for it in self.action_tree.locate_within_distance(q, r * r * (1.0 + 1e-12) + 1e-300) {
+            let d = dist(&it.geom().c, &q.c);
+            let j = it.data as usize;
+            if d < best.1 || (d == best.1 && j < best.0) {
+                best = (j, d);
+            }
+        }
+        Some(best)
+    }
+
     /// Adds an entry, updates the indices and the goodness of every entry whose K-neighbourhood
     /// changed. Returns the index of the new entry.
     pub(crate) fn push(&mut self, entry: Entry<N, M>) -> usize {
@@ -324,4 +344,52 @@ pub(crate) fn dist<const D: usize>(a: &[f64; D], b: &[f64; D]) -> f64 {
         s += d * d;
     }
     s.sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::{stream, uniform};
+
+    /// The ball-limited nearest-action search returns the brute-force nearest entry.
+    #[test]
+    fn nearest_action_near_equals_brute_force() {
+        let mut rng = stream(3, "table-test", 0);
+        let mut t = Table::<1, 6>::new(5, [2.0; 6], true, true);
+        for i in 0..400 {
+            let mut action: [f64; 6] = std::array::from_fn(|_| uniform(&mut rng, -4.0, 4.0));
+            if i % 7 == 0 {
+                action[0] = 4.0; // repeated coordinates, as clipping produces
+            }
+            let result = if i % 11 == 0 { None } else { Some([action.iter().sum::<f64>()]) };
+            t.push(Entry {
+                action,
+                result,
+                effort: 1.0,
+                goodness: 0.0,
+                in_range: true,
+                origin: Origin::Random,
+            });
+        }
+        for _ in 0..300 {
+            let a: [f64; 6] = std::array::from_fn(|_| uniform(&mut rng, -4.0, 4.0));
+            let hint = (uniform(&mut rng, 0.0, 400.0) as usize).min(399);
+            let q = t.scaled(&a);
+            let brute = t
+                .entries()
+                .iter()
+                .enumerate()
+                .filter(|(_, e)| e.result.is_some())
+                .map(|(j, e)| (dist(&t.scaled(&e.action).c, &q.c), j))
+                .min_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)))
+                .map(|(d, j)| (j, d));
+            let (j, d) = t.nearest_action_near(&a, hint).unwrap();
+            let (bj, bd) = brute.unwrap();
+            assert_eq!(d.to_bits(), bd.to_bits());
+            assert_eq!(j, bj);
+            let (fj, fd) = t.nearest_action(&a).unwrap();
+            assert_eq!(fd.to_bits(), bd.to_bits());
+            let _ = fj;
+        }
+    }
 }
