@@ -190,7 +190,7 @@ impl<const N: usize, const M: usize> Table<N, M> {
         for it in self.action_tree.locate_within_distance(q, r * r * (1.0 + 1e-12) + 1e-300) {
             let d = dist(&it.geom().c, &q.c);
             let j = it.data as usize;
-            if d < best.1 || (d == best.1 && j < best.0) {
+            if d.total_cmp(&best.1).then(j.cmp(&best.0)).is_lt() {
                 best = (j, d);
             }
         }
