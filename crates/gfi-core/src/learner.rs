@@ -340,6 +340,7 @@ pub struct Learner<const N: usize, const M: usize> {
     members: Vec<usize>,
     member_results: Vec<[f64; N]>,
     lambda: Vec<f64>,
+    sens_scratch: Vec<f64>,
 }
 
 impl<const N: usize, const M: usize> Learner<N, M> {
@@ -370,6 +371,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             members: Vec::new(),
             member_results: Vec::new(),
             lambda: vec![0.0; N + 1],
+            sens_scratch: Vec::with_capacity(N + 1),
         })
     }
 
@@ -395,8 +397,15 @@ impl<const N: usize, const M: usize> Learner<N, M> {
 
     /// The current sensitivity estimates s_k (task dimensions, then effort).
     pub fn sensitivities(&self) -> Vec<f64> {
+        let mut out = Vec::with_capacity(N + 1);
+        self.sensitivities_into(&mut out);
+        out
+    }
+
+    fn sensitivities_into(&self, out: &mut Vec<f64>) {
         let floor = self.screen().map(|s| s.sensitivity_floor).unwrap_or(1e-6);
-        self.sensitivity.iter().map(|m| m.median().unwrap_or(floor).max(floor)).collect()
+        out.clear();
+        out.extend(self.sensitivity.iter().map(|m| m.median().unwrap_or(floor).max(floor)));
     }
 
     fn screen(&self) -> Option<&ScreenConfig> {
@@ -584,7 +593,8 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             Method::Moore(c) => ScreenConfig { effort_dimension: false, ..c.screen.clone() },
             Method::Rfi(_) => ScreenConfig::default(),
         };
-        let sens = self.sensitivities();
+        let mut sens = std::mem::take(&mut self.sens_scratch);
+        self.sensitivities_into(&mut sens);
         let mut best: Option<(usize, f64, f64)> = None; // (candidate, log p, predicted penalty)
         let mut fallback: Option<(usize, f64)> = None; // lowest predicted effort
         for (ci, (a, _, hint)) in candidates.iter().enumerate() {
@@ -610,11 +620,13 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             (None, Some((ci, _))) => (ci, f64::NEG_INFINITY),
             (None, None) => {
                 self.candidates = candidates;
+                self.sens_scratch = sens;
                 return Err(GfiError::EmptyTable);
             }
         };
         let (action, origin, _) = candidates[chosen];
         self.candidates = candidates;
+        self.sens_scratch = sens;
         self.execute(plant, action, origin, Some(goal), Some(log_p), count)
     }
 
