@@ -1,7 +1,7 @@
 //! Allocations per GFI iteration, counted with a counting global allocator. The learner's own
 //! candidate generation and screening reuse scratch buffers; what remains comes from the table's
 //! growth and from the heaps and stacks inside rstar's neighbour queries, whose count grows with
-//! the table (measured 34 per iteration at 200 entries, 75 at 2000; an open point of the
+//! the table (measured 32 per iteration at 200 entries, 47 at 2000; an open point of the
 //! gfi-core issue). This test pins those numbers so that a regression shows. One test in this
 //! file, so no other test thread allocates while it counts.
 #![allow(unsafe_code)] // a GlobalAlloc impl is unsafe by definition; it only forwards to System.
@@ -60,7 +60,7 @@ fn allocations_per_iteration_stay_within_the_measured_bounds() {
         per_iteration.push(n as f64 / 100.0);
     }
     let [small, large] = [per_iteration[0], per_iteration[1]];
-    // Measured 2026-12-14: 34.1 and 75.1 (see docs/gfi-core.md).
+    // Measured 2026-12-14: 32.2 and 46.8 (34.1 and 75.1 before the ball-limited search).
     assert!(small < 45.0, "allocations per iteration at 200 entries: {per_iteration:?}");
     assert!(large < 100.0, "allocations per iteration at 2000 entries: {per_iteration:?}");
     std::hint::black_box(per_iteration);
