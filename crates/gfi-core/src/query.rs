@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::GfiError;
 use crate::goal::Region;
-use crate::table::{Table, dist};
+use crate::table::Table;
 
 /// The penalty of an entry for a goal: effort + `error_weight` · ‖result − goal‖ (paper: "the
 /// accuracy of the throw and the control effort"; the weight, 1 per result unit, is ours).
@@ -238,9 +238,4 @@ pub fn grid<const N: usize>(
         out.push(g);
     }
     Ok(out)
-}
-
-/// Euclidean distance between two results (for callers).
-pub fn result_distance<const N: usize>(a: &[f64; N], b: &[f64; N]) -> f64 {
-    dist(a, b)
 }

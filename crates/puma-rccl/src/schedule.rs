@@ -277,6 +277,16 @@ impl VelocitySchedule {
     pub fn start(&self) -> &[f64] {
         &self.start
     }
+    /// Every (name, length) pair must have one entry per joint.
+    fn check_lengths(&self, lengths: &[(&'static str, usize)]) -> Result<(), PumaError> {
+        match lengths.iter().find(|(_, len)| *len != self.joints) {
+            Some(&(what, got)) => {
+                Err(PumaError::DimensionMismatch { what, expected: self.joints, got })
+            }
+            None => Ok(()),
+        }
+    }
+
     fn check_joint(&self, j: usize) -> Result<(), PumaError> {
         if j < self.joints {
             Ok(())
@@ -391,11 +401,7 @@ impl VelocitySchedule {
                 reason: "must be finite",
             });
         }
-        for (what, len) in [("q", q.len()), ("qd", qd.len()), ("qdd", qdd.len())] {
-            if len != self.joints {
-                return Err(PumaError::DimensionMismatch { what, expected: self.joints, got: len });
-            }
-        }
+        self.check_lengths(&[("q", q.len()), ("qd", qd.len()), ("qdd", qdd.len())])?;
         for j in 0..self.joints {
             let s = self.state(j, t);
             q[j] = s.q;
@@ -450,15 +456,11 @@ impl VelocitySchedule {
         limits: &JointLimits,
         policy: LimitPolicy,
     ) -> Result<Vec<Clipped>, PumaError> {
-        for (what, len) in [
+        self.check_lengths(&[
             ("q_min", limits.q_min.len()),
             ("q_max", limits.q_max.len()),
             ("v_max", limits.v_max.len()),
-        ] {
-            if len != self.joints {
-                return Err(PumaError::DimensionMismatch { what, expected: self.joints, got: len });
-            }
-        }
+        ])?;
         let mut clipped = Vec::new();
         let n = self.steps;
         for j in 0..self.joints {
