@@ -566,12 +566,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                 self.combinations(g, &goal, &mut candidates);
             }
             Method::Moore(c) => {
-                let mut nearest = None;
-                self.table.by_result_distance(&goal, |i, _| {
-                    nearest = Some(i);
-                    false
-                });
-                let best = nearest.ok_or(GfiError::EmptyTable)?;
+                let (best, _) = self.table.nearest_result(&goal).ok_or(GfiError::EmptyTable)?;
                 self.local_modifications(
                     best,
                     c.local_candidates,

@@ -40,6 +40,7 @@
 
 mod error;
 mod goal;
+mod index;
 mod learner;
 mod persist;
 mod plant;

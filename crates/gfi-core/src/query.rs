@@ -42,10 +42,22 @@ pub struct Scored {
     pub error: f64,
 }
 
-/// The `size` entries with the lowest penalty for `goal`, best first, into `out` (cleared
-/// first). Visits entries by increasing result distance d and stops once
-/// min_effort + w·d cannot beat the worst kept penalty, so the cost depends on the local
-/// density, not on the table size.
+impl crate::index::Ranked for Scored {
+    fn new(key: f64, id: u32, dist: f64) -> Self {
+        Scored { index: id as usize, penalty: key, error: dist }
+    }
+    fn key(&self) -> f64 {
+        self.penalty
+    }
+    fn id(&self) -> u32 {
+        self.index as u32
+    }
+}
+
+/// The `size` entries with the lowest penalty for `goal`, best first (equal penalties: lower
+/// index first), into `out` (cleared first). A branch-and-bound search over the result index
+/// whose nodes know their least effort, so the cost depends on how many entries come close to
+/// the answer, not on the table size.
 pub fn best_entries<const N: usize, const M: usize>(
     table: &Table<N, M>,
     goal: &[f64; N],
@@ -53,26 +65,7 @@ pub fn best_entries<const N: usize, const M: usize>(
     size: usize,
     out: &mut Vec<Scored>,
 ) {
-    out.clear();
-    if size == 0 {
-        return;
-    }
-    let floor = table.min_effort();
-    let entries = table.entries();
-    table.by_result_distance(goal, |i, d| {
-        if out.len() == size && penalty.of(floor, d) >= out[size - 1].penalty {
-            return false;
-        }
-        let p = penalty.of(entries[i].effort, d);
-        if out.len() < size || p < out[out.len() - 1].penalty {
-            let pos = out.partition_point(|s| s.penalty <= p);
-            if out.len() == size {
-                out.pop();
-            }
-            out.insert(pos, Scored { index: i, penalty: p, error: d });
-        }
-        true
-    });
+    table.least_penalty(goal, penalty.error_weight, size, out);
 }
 
 /// The entry with the lowest penalty for `goal` ("the table entry whose penalty function is

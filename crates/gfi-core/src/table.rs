@@ -2,49 +2,9 @@
 //! (goodness, best entry for a goal) and scaled action space (the nearest stored action, for the
 //! probability-of-success screen). Goodness is maintained incrementally.
 
-use rstar::primitives::{GeomWithData, Rectangle};
-use rstar::{Point, RTree};
 use serde::{Deserialize, Serialize};
 
-/// A point of R^D for the R*-trees. rstar needs at least two dimensions, so a 1-d point carries
-/// a second coordinate that is 0 for every stored point and query (distances are unchanged).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct Pt<const D: usize> {
-    pub(crate) c: [f64; D],
-    pad: f64,
-}
-
-impl<const D: usize> Pt<D> {
-    pub(crate) fn new(c: [f64; D]) -> Self {
-        Self { c, pad: 0.0 }
-    }
-}
-
-impl<const D: usize> Point for Pt<D> {
-    type Scalar = f64;
-    const DIMENSIONS: usize = if D < 2 { 2 } else { D };
-    fn generate(mut generator: impl FnMut(usize) -> f64) -> Self {
-        let c = std::array::from_fn(&mut generator);
-        let pad = if D < 2 { generator(D) } else { 0.0 };
-        Pt { c, pad }
-    }
-    fn nth(&self, index: usize) -> f64 {
-        if index < D { self.c[index] } else { self.pad }
-    }
-    fn nth_mut(&mut self, index: usize) -> &mut f64 {
-        if index < D { &mut self.c[index] } else { &mut self.pad }
-    }
-}
-
-type Item<const D: usize> = GeomWithData<Pt<D>, u32>;
-type Ball<const D: usize> = GeomWithData<Rectangle<Pt<D>>, u32>;
-
-/// The bounding box of the ball of radius `r` around `c`.
-fn ball<const D: usize>(c: &[f64; D], r: f64, i: u32) -> Ball<D> {
-    let lo = Pt::new(std::array::from_fn(|k| c[k] - r));
-    let hi = Pt::new(std::array::from_fn(|k| c[k] + r));
-    GeomWithData::new(Rectangle::from_corners(lo, hi), i)
-}
+use crate::index::KdForest;
 
 /// How an entry's action was produced.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -85,13 +45,13 @@ pub struct Table<const N: usize, const M: usize> {
     entries: Vec<Entry<N, M>>,
     k: usize,
     action_scale: [f64; M],
-    result_tree: RTree<Item<N>>,
-    action_tree: RTree<Item<M>>,
-    /// For each entry, the box around its K-neighbourhood ball (centre p_res, radius kdist):
-    /// a new result changes the goodness of exactly the entries whose ball contains it.
-    ball_tree: RTree<Ball<N>>,
+    /// Results, with a = effort and b = distance to the K-th neighbour: a new result changes
+    /// the goodness of exactly the entries within their own b of it.
+    result_index: KdForest<N>,
+    /// Scaled actions.
+    action_index: KdForest<M>,
     goodness: bool,
-    action_index: bool,
+    index_actions: bool,
     /// Distance from each entry to its K-th nearest other entry in result space (∞ when fewer
     /// than K others exist, or for failures).
     kdist: Vec<f64>,
@@ -100,7 +60,7 @@ pub struct Table<const N: usize, const M: usize> {
     /// Largest value of each result component among in-range entries (−∞ if none).
     reach: [f64; N],
     /// Scratch lists, reused so that updates do not allocate once warm.
-    scratch_affected: Vec<(f64, u32)>,
+    scratch_affected: Vec<u32>,
     scratch_neighbours: Vec<(f64, u32)>,
 }
 
@@ -118,11 +78,10 @@ impl<const N: usize, const M: usize> Table<N, M> {
             entries: Vec::new(),
             k,
             action_scale,
-            result_tree: RTree::new(),
-            action_tree: RTree::new(),
-            ball_tree: RTree::new(),
+            result_index: KdForest::default(),
+            action_index: KdForest::default(),
             goodness,
-            action_index,
+            index_actions: action_index,
             kdist: Vec::new(),
             successes: 0,
             min_effort: f64::INFINITY,
@@ -167,34 +126,28 @@ impl<const N: usize, const M: usize> Table<N, M> {
         self.k
     }
 
-    pub(crate) fn scaled(&self, a: &[f64; M]) -> Pt<M> {
-        Pt::new(std::array::from_fn(|i| a[i] / self.action_scale[i]))
+    pub(crate) fn scaled(&self, a: &[f64; M]) -> [f64; M] {
+        std::array::from_fn(|i| a[i] / self.action_scale[i])
     }
 
-    /// The nearest successful entry to `a` in scaled action space, and the scaled distance.
+    /// The nearest successful entry to `a` in scaled action space and the scaled distance; the
+    /// lower index among equally near entries.
     pub(crate) fn nearest_action(&self, a: &[f64; M]) -> Option<(usize, f64)> {
-        let q = self.scaled(a);
-        self.action_tree.nearest_neighbor(&q).map(|it| (it.data as usize, dist(&it.geom().c, &q.c)))
+        self.action_index
+            .nearest(&self.scaled(a), (u32::MAX, f64::INFINITY))
+            .map(|(j, d)| (j as usize, d))
     }
 
     /// [`Table::nearest_action`] when a stored entry `hint` near `a` is known (the entry a
-    /// candidate was made from): only the ball through `hint` is searched. Ties are broken by
-    /// the lower index. Falls back to the full search when `hint` has no result.
+    /// candidate was made from): the search starts from it, which prunes from the first node.
+    /// Falls back to the plain search when `hint` has no result.
     pub(crate) fn nearest_action_near(&self, a: &[f64; M], hint: usize) -> Option<(usize, f64)> {
         let q = self.scaled(a);
         let Some(h) = self.entries.get(hint).filter(|e| e.result.is_some()) else {
             return self.nearest_action(a);
         };
-        let r = dist(&self.scaled(&h.action).c, &q.c);
-        let mut best = (hint, r);
-        for it in self.action_tree.locate_within_distance(q, r * r * (1.0 + 1e-12) + 1e-300) {
-            let d = dist(&it.geom().c, &q.c);
-            let j = it.data as usize;
-            if d.total_cmp(&best.1).then(j.cmp(&best.0)).is_lt() {
-                best = (j, d);
-            }
-        }
-        Some(best)
+        let r = dist(&self.scaled(&h.action), &q);
+        self.action_index.nearest(&q, (hint as u32, r)).map(|(j, d)| (j as usize, d))
     }
 
     /// Adds an entry, updates the indices and the goodness of every entry whose K-neighbourhood
@@ -217,37 +170,32 @@ impl<const N: usize, const M: usize> Table<N, M> {
                 self.reach[k] = self.reach[k].max(r[k]);
             }
         }
-        self.result_tree.insert(GeomWithData::new(Pt::new(r), idx as u32));
-        if self.action_index {
-            self.action_tree.insert(GeomWithData::new(scaled, idx as u32));
+        if self.index_actions {
+            self.action_index.insert(idx as u32, scaled, 0.0, 0.0);
         }
         if !self.goodness {
-            return idx;
-        }
-        if self.successes <= self.k + 1 {
-            // Every entry's neighbourhood includes everything: recompute all.
-            for i in 0..self.entries.len() {
-                if self.entries[i].result.is_some() {
-                    self.refresh(i);
-                }
-            }
+            self.result_index.insert(idx as u32, r, effort, 0.0);
             return idx;
         }
         // The entries whose K-neighbourhood the new result enters are those with
-        // d(e, new) ≤ kdist(e): their balls contain it. Ties are broken by index, and the new
-        // entry has the largest, so d = kdist changes nothing, but refreshing is harmless.
+        // d(e, new) ≤ kdist(e). Ties are broken by index, and the new entry has the largest, so
+        // d = kdist changes nothing, but refreshing is harmless.
         let mut affected = std::mem::take(&mut self.scratch_affected);
-        affected.clear();
-        for b in self.ball_tree.locate_all_at_point(&Pt::new(r)) {
-            let j = b.data as usize;
-            if let Some(rj) = self.entries[j].result
-                && dist(&rj, &r) <= self.kdist[j]
-            {
-                affected.push((0.0, b.data));
-            }
+        self.result_index.within_own_b(&r, &mut affected);
+        self.result_index.insert(idx as u32, r, effort, f64::INFINITY);
+        if self.successes <= self.k + 1 {
+            // Every entry's neighbourhood includes everything: recompute all.
+            affected.clear();
+            affected.extend(
+                (0..self.entries.len())
+                    .filter(|&i| self.entries[i].result.is_some())
+                    .map(|i| i as u32),
+            );
         }
-        for &(_, j) in &affected {
-            self.refresh(j as usize);
+        for &j in &affected {
+            if j as usize != idx {
+                self.refresh(j as usize);
+            }
         }
         self.scratch_affected = affected;
         self.refresh(idx);
@@ -260,41 +208,15 @@ impl<const N: usize, const M: usize> Table<N, M> {
         let Some(r) = self.entries[i].result else { return };
         let k = self.k;
         let mut nbrs = std::mem::take(&mut self.scratch_neighbours);
-        nbrs.clear();
-        let keep = 0;
-        let mut kth = f64::INFINITY;
-        for (it, d2) in self.result_tree.nearest_neighbor_iter_with_distance_2(&Pt::new(r)) {
-            let j = it.data;
-            if j as usize == i {
-                continue;
-            }
-            let d = d2.sqrt();
-            if nbrs.len() - keep >= k && d > kth {
-                break;
-            }
-            nbrs.push((d, j));
-            if nbrs.len() - keep == k {
-                kth = d;
-            }
-        }
-        let mine = &mut nbrs[keep..];
-        mine.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        let take = mine.len().min(k);
+        self.result_index.k_nearest(&r, k, i as u32, &mut nbrs);
         let effort = self.entries[i].effort;
-        let worse =
-            mine[..take].iter().filter(|(_, j)| self.entries[*j as usize].effort > effort).count();
-        let goodness = if take == 0 { 0.0 } else { worse as f64 / take as f64 };
-        let new_kdist = if mine.len() >= k { mine[k - 1].0 } else { f64::INFINITY };
+        let worse = nbrs.iter().filter(|(_, j)| self.entries[*j as usize].effort > effort).count();
+        let goodness = if nbrs.is_empty() { 0.0 } else { worse as f64 / nbrs.len() as f64 };
+        let new_kdist = if nbrs.len() >= k { nbrs[k - 1].0 } else { f64::INFINITY };
         self.scratch_neighbours = nbrs;
         self.entries[i].goodness = goodness;
-        let old = self.kdist[i];
-        if old.to_bits() != new_kdist.to_bits() {
-            if old.is_finite() {
-                self.ball_tree.remove(&ball(&r, old, i as u32));
-            }
-            if new_kdist.is_finite() {
-                self.ball_tree.insert(ball(&r, new_kdist, i as u32));
-            }
+        if self.kdist[i].to_bits() != new_kdist.to_bits() {
+            self.result_index.set_b(i as u32, new_kdist);
         }
         self.kdist[i] = new_kdist;
     }
@@ -320,18 +242,22 @@ impl<const N: usize, const M: usize> Table<N, M> {
         out
     }
 
-    /// Visits successful entries in increasing result-space distance from `goal`, calling
-    /// `visit(index, distance)` until it returns `false`.
-    pub(crate) fn by_result_distance(
+    /// The successful entry nearest to `goal` in result space and its distance (the lower
+    /// index among equally near entries).
+    pub(crate) fn nearest_result(&self, goal: &[f64; N]) -> Option<(usize, f64)> {
+        self.result_index.nearest(goal, (u32::MAX, f64::INFINITY)).map(|(j, d)| (j as usize, d))
+    }
+
+    /// The `size` successful entries with the least effort + `weight` · ‖result − goal‖, as
+    /// (that penalty, index, distance), ordered by (penalty, index), into `out`.
+    pub(crate) fn least_penalty<R: crate::index::Ranked>(
         &self,
         goal: &[f64; N],
-        mut visit: impl FnMut(usize, f64) -> bool,
+        weight: f64,
+        size: usize,
+        out: &mut Vec<R>,
     ) {
-        for (it, d2) in self.result_tree.nearest_neighbor_iter_with_distance_2(&Pt::new(*goal)) {
-            if !visit(it.data as usize, d2.sqrt()) {
-                break;
-            }
-        }
+        self.result_index.least_a_plus_distance(goal, weight, size, out);
     }
 }
 
@@ -380,16 +306,14 @@ mod tests {
                 .iter()
                 .enumerate()
                 .filter(|(_, e)| e.result.is_some())
-                .map(|(j, e)| (dist(&t.scaled(&e.action).c, &q.c), j))
+                .map(|(j, e)| (dist(&t.scaled(&e.action), &q), j))
                 .min_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)))
                 .map(|(d, j)| (j, d));
             let (j, d) = t.nearest_action_near(&a, hint).unwrap();
             let (bj, bd) = brute.unwrap();
             assert_eq!(d.to_bits(), bd.to_bits());
             assert_eq!(j, bj);
-            let (fj, fd) = t.nearest_action(&a).unwrap();
-            assert_eq!(fd.to_bits(), bd.to_bits());
-            let _ = fj;
+            assert_eq!(t.nearest_action(&a), Some((bj, bd)));
         }
     }
 }

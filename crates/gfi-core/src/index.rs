@@ -1,0 +1,546 @@
+//! The spatial index behind the table's neighbour queries: Bentley and Saxe's logarithmic
+//! method over static, balanced k-d trees.
+//!
+//! Points arrive one at a time and are never removed. The newest ones sit in a small buffer that
+//! is scanned linearly; when it fills, it is merged with the full levels below the first empty
+//! one into a new balanced tree (level j holds 0 or `BUFFER · 2^j` points). Every node keeps the
+//! tight bounding box of its points and two augmented values: the least `a` and the largest `b`
+//! of its points. The table uses `a` = effort (a lower bound for the penalty search) and
+//! `b` = the distance to the K-th neighbour (for the reverse-neighbour search of the goodness
+//! update); `b` may change after insertion ([`KdForest::set_b`]).
+//!
+//! Queries are depth-first with the nearer child first and prune on exact lower bounds, on a
+//! fixed-size stack: they never allocate. Answers do not depend on the tree shape: every query
+//! orders its candidates by (key, id), so ties go to the lower id, whatever the insertion
+//! history. Why not a crate: rstar's R*-tree allocates a heap per nearest-neighbour query and
+//! cannot prune on an augmented value; kiddo 5.3 panics once more than a bucket of identical
+//! points is inserted (which clipped actions produce) and has neither augmented values nor
+//! reverse queries. Building static trees by median splits sidesteps duplicates entirely.
+
+/// Largest number of points in a leaf.
+const LEAF: usize = 12;
+/// Size of the linear buffer; level j holds `BUFFER << j` points.
+const BUFFER: usize = 64;
+/// Depth limit of the explicit stacks (a balanced tree of 2^32 points is ~30 deep).
+const MAX_DEPTH: usize = 64;
+const NONE: u32 = u32::MAX;
+/// `Loc::level` of a point in the buffer.
+const IN_BUFFER: u32 = u32::MAX - 1;
+
+/// Squared Euclidean distance, summed in component order (the order [`crate::table::dist`]
+/// uses, so that `sqrt` of it is that distance to the bit).
+#[inline]
+fn dist2<const D: usize>(a: &[f64; D], b: &[f64; D]) -> f64 {
+    let mut s = 0.0;
+    for i in 0..D {
+        let d = a[i] - b[i];
+        s += d * d;
+    }
+    s
+}
+
+/// Squared distance from `q` to the box [lo, hi]: never larger than [`dist2`] from `q` to any
+/// point in the box, also in floating point (each term and each partial sum is monotone).
+#[inline]
+fn box_dist2<const D: usize>(q: &[f64; D], lo: &[f64; D], hi: &[f64; D]) -> f64 {
+    let mut s = 0.0;
+    for i in 0..D {
+        let g = if q[i] < lo[i] {
+            lo[i] - q[i]
+        } else if q[i] > hi[i] {
+            q[i] - hi[i]
+        } else {
+            0.0
+        };
+        s += g * g;
+    }
+    s
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Item<const D: usize> {
+    p: [f64; D],
+    id: u32,
+    a: f64,
+    b: f64,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Node<const D: usize> {
+    lo: [f64; D],
+    hi: [f64; D],
+    min_a: f64,
+    max_b: f64,
+    /// Items `start..end` of the level.
+    start: u32,
+    end: u32,
+    /// Children (`NONE` for a leaf).
+    left: u32,
+    right: u32,
+}
+
+#[derive(Debug, Clone)]
+struct Level<const D: usize> {
+    items: Vec<Item<D>>,
+    nodes: Vec<Node<D>>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Loc {
+    level: u32,
+    pos: u32,
+}
+
+/// What a query does at nodes and points. `node_bound` is a lower bound of the query's key over
+/// every point below a node; nodes whose bound exceeds `limit` are skipped.
+trait Visitor<const D: usize> {
+    fn node_bound(&self, node: &Node<D>) -> f64;
+    fn limit(&self) -> f64;
+    fn visit(&mut self, item: &Item<D>);
+}
+
+/// A dynamic point index in R^D with augmented values (see the module documentation).
+#[derive(Debug, Clone)]
+pub(crate) struct KdForest<const D: usize> {
+    buffer: Vec<Item<D>>,
+    levels: Vec<Level<D>>,
+    /// Where each id lives (`NONE` level: not stored).
+    loc: Vec<Loc>,
+    len: usize,
+    scratch: Vec<Item<D>>,
+}
+
+impl<const D: usize> Default for KdForest<D> {
+    fn default() -> Self {
+        Self {
+            buffer: Vec::with_capacity(BUFFER),
+            levels: Vec::new(),
+            loc: Vec::new(),
+            len: 0,
+            scratch: Vec::new(),
+        }
+    }
+}
+
+impl<const D: usize> KdForest<D> {
+    /// Number of stored points.
+    #[cfg(test)]
+    pub(crate) fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Stores point `p` under `id` (each id at most once) with augmented values `a` and `b`.
+    pub(crate) fn insert(&mut self, id: u32, p: [f64; D], a: f64, b: f64) {
+        let slot = id as usize;
+        if self.loc.len() <= slot {
+            self.loc.resize(slot + 1, Loc { level: NONE, pos: 0 });
+        }
+        debug_assert_eq!(self.loc[slot].level, NONE, "id {id} inserted twice");
+        self.loc[slot] = Loc { level: IN_BUFFER, pos: self.buffer.len() as u32 };
+        self.buffer.push(Item { p, id, a, b });
+        self.len += 1;
+        if self.buffer.len() < BUFFER {
+            return;
+        }
+        // Merge the buffer and the full levels below the first empty one into that level.
+        let j = self.levels.iter().position(|l| l.items.is_empty()).unwrap_or(self.levels.len());
+        if j == self.levels.len() {
+            self.levels.push(Level { items: Vec::new(), nodes: Vec::new() });
+        }
+        self.scratch.clear();
+        self.scratch.append(&mut self.buffer);
+        for level in &mut self.levels[..j] {
+            self.scratch.append(&mut level.items);
+            level.nodes.clear();
+        }
+        let level = &mut self.levels[j];
+        std::mem::swap(&mut level.items, &mut self.scratch);
+        level.nodes.clear();
+        build(&mut level.items, 0, &mut level.nodes);
+        for (pos, it) in level.items.iter().enumerate() {
+            self.loc[it.id as usize] = Loc { level: j as u32, pos: pos as u32 };
+        }
+    }
+
+    /// Changes the `b` value of point `id` (and the maxima above it). No-op for unknown ids.
+    pub(crate) fn set_b(&mut self, id: u32, b: f64) {
+        let Some(&Loc { level, pos }) = self.loc.get(id as usize) else { return };
+        if level == NONE {
+            return;
+        }
+        if level == IN_BUFFER {
+            self.buffer[pos as usize].b = b;
+            return;
+        }
+        let level = &mut self.levels[level as usize];
+        level.items[pos as usize].b = b;
+        let mut path = [0u32; MAX_DEPTH];
+        let mut depth = 0;
+        let mut node = 0u32;
+        loop {
+            path[depth] = node;
+            depth += 1;
+            let nd = &level.nodes[node as usize];
+            if nd.left == NONE {
+                break;
+            }
+            node = if pos < level.nodes[nd.left as usize].end { nd.left } else { nd.right };
+        }
+        for &node in path[..depth].iter().rev() {
+            let nd = level.nodes[node as usize];
+            let max_b = if nd.left == NONE {
+                level.items[nd.start as usize..nd.end as usize]
+                    .iter()
+                    .fold(f64::NEG_INFINITY, |m, it| m.max(it.b))
+            } else {
+                level.nodes[nd.left as usize].max_b.max(level.nodes[nd.right as usize].max_b)
+            };
+            level.nodes[node as usize].max_b = max_b;
+        }
+    }
+
+    fn walk<V: Visitor<D>>(&self, v: &mut V) {
+        for it in &self.buffer {
+            v.visit(it);
+        }
+        for level in self.levels.iter().rev() {
+            if level.nodes.is_empty() {
+                continue;
+            }
+            let mut stack = [(0u32, 0.0f64); MAX_DEPTH + 2];
+            stack[0] = (0, v.node_bound(&level.nodes[0]));
+            let mut top = 1;
+            while top > 0 {
+                top -= 1;
+                let (node, bound) = stack[top];
+                if bound > v.limit() {
+                    continue;
+                }
+                let nd = &level.nodes[node as usize];
+                if nd.left == NONE {
+                    for it in &level.items[nd.start as usize..nd.end as usize] {
+                        v.visit(it);
+                    }
+                    continue;
+                }
+                let bl = v.node_bound(&level.nodes[nd.left as usize]);
+                let br = v.node_bound(&level.nodes[nd.right as usize]);
+                let (near, far) = if bl <= br {
+                    ((nd.left, bl), (nd.right, br))
+                } else {
+                    ((nd.right, br), (nd.left, bl))
+                };
+                if far.1 <= v.limit() {
+                    stack[top] = far;
+                    top += 1;
+                }
+                if near.1 <= v.limit() {
+                    stack[top] = near;
+                    top += 1;
+                }
+            }
+        }
+    }
+
+    /// The point nearest to `q` as (id, distance), the lower id among equally near points.
+    /// `start` is a known (id, distance) pair (for example an entry a query point was made
+    /// from), or `(u32::MAX, +∞)`: only points no farther than it are searched.
+    pub(crate) fn nearest(&self, q: &[f64; D], start: (u32, f64)) -> Option<(u32, f64)> {
+        struct Nearest<'q, const D: usize> {
+            q: &'q [f64; D],
+            best: (u32, f64),
+        }
+        impl<const D: usize> Visitor<D> for Nearest<'_, D> {
+            fn node_bound(&self, n: &Node<D>) -> f64 {
+                box_dist2(self.q, &n.lo, &n.hi).sqrt()
+            }
+            fn limit(&self) -> f64 {
+                self.best.1
+            }
+            fn visit(&mut self, it: &Item<D>) {
+                let d = dist2(&it.p, self.q).sqrt();
+                if d.total_cmp(&self.best.1).then(it.id.cmp(&self.best.0)).is_lt() {
+                    self.best = (it.id, d);
+                }
+            }
+        }
+        let mut v = Nearest { q, best: start };
+        self.walk(&mut v);
+        (v.best.0 != NONE).then_some(v.best)
+    }
+
+    /// The `k` points nearest to `q` other than `skip`, ordered by (distance, id), into `out`
+    /// as (distance, id).
+    pub(crate) fn k_nearest(&self, q: &[f64; D], k: usize, skip: u32, out: &mut Vec<(f64, u32)>) {
+        struct Knn<'q, 'o, const D: usize> {
+            q: &'q [f64; D],
+            k: usize,
+            skip: u32,
+            out: &'o mut Vec<(f64, u32)>,
+        }
+        impl<const D: usize> Visitor<D> for Knn<'_, '_, D> {
+            fn node_bound(&self, n: &Node<D>) -> f64 {
+                box_dist2(self.q, &n.lo, &n.hi).sqrt()
+            }
+            fn limit(&self) -> f64 {
+                if self.out.len() == self.k { self.out[self.k - 1].0 } else { f64::INFINITY }
+            }
+            fn visit(&mut self, it: &Item<D>) {
+                if it.id == self.skip {
+                    return;
+                }
+                let d = dist2(&it.p, self.q).sqrt();
+                insert_bounded(self.out, self.k, (d, it.id));
+            }
+        }
+        out.clear();
+        if k == 0 {
+            return;
+        }
+        self.walk(&mut Knn { q, k, skip, out });
+    }
+
+    /// The `k` points with the least `a + w · distance(q)`, ordered by (that key, id), into
+    /// `out` as (key, id, distance).
+    pub(crate) fn least_a_plus_distance<R: Ranked>(
+        &self,
+        q: &[f64; D],
+        w: f64,
+        k: usize,
+        out: &mut Vec<R>,
+    ) {
+        struct Least<'q, 'o, R, const D: usize> {
+            q: &'q [f64; D],
+            w: f64,
+            k: usize,
+            out: &'o mut Vec<R>,
+        }
+        impl<R: Ranked, const D: usize> Visitor<D> for Least<'_, '_, R, D> {
+            fn node_bound(&self, n: &Node<D>) -> f64 {
+                n.min_a + self.w * box_dist2(self.q, &n.lo, &n.hi).sqrt()
+            }
+            fn limit(&self) -> f64 {
+                if self.out.len() == self.k { self.out[self.k - 1].key() } else { f64::INFINITY }
+            }
+            fn visit(&mut self, it: &Item<D>) {
+                let d = dist2(&it.p, self.q).sqrt();
+                let key = it.a + self.w * d;
+                let before = |s: &R| s.key().total_cmp(&key).then(s.id().cmp(&it.id));
+                if self.out.len() == self.k {
+                    if before(&self.out[self.k - 1]).is_le() {
+                        return;
+                    }
+                    self.out.pop();
+                }
+                let pos = self.out.partition_point(|s| before(s).is_lt());
+                self.out.insert(pos, R::new(key, it.id, d));
+            }
+        }
+        out.clear();
+        if k == 0 {
+            return;
+        }
+        self.walk(&mut Least { q, w, k, out });
+    }
+
+    /// Every point whose distance to `q` is at most its own `b`, into `out` (cleared first;
+    /// unordered).
+    pub(crate) fn within_own_b(&self, q: &[f64; D], out: &mut Vec<u32>) {
+        struct Reverse<'q, 'o, const D: usize> {
+            q: &'q [f64; D],
+            out: &'o mut Vec<u32>,
+        }
+        impl<const D: usize> Visitor<D> for Reverse<'_, '_, D> {
+            fn node_bound(&self, n: &Node<D>) -> f64 {
+                if box_dist2(self.q, &n.lo, &n.hi).sqrt() <= n.max_b { 0.0 } else { 1.0 }
+            }
+            fn limit(&self) -> f64 {
+                0.0
+            }
+            fn visit(&mut self, it: &Item<D>) {
+                if dist2(&it.p, self.q).sqrt() <= it.b {
+                    self.out.push(it.id);
+                }
+            }
+        }
+        out.clear();
+        self.walk(&mut Reverse { q, out });
+    }
+}
+
+/// An element of a ranked answer list: (key, id) orders it; `dist` is the distance part.
+pub(crate) trait Ranked {
+    fn new(key: f64, id: u32, dist: f64) -> Self;
+    fn key(&self) -> f64;
+    fn id(&self) -> u32;
+}
+
+impl Ranked for (f64, u32, f64) {
+    fn new(key: f64, id: u32, dist: f64) -> Self {
+        (key, id, dist)
+    }
+    fn key(&self) -> f64 {
+        self.0
+    }
+    fn id(&self) -> u32 {
+        self.1
+    }
+}
+
+/// Inserts `x` into the list `out`, kept sorted by (distance, id) and at most `k` long.
+fn insert_bounded(out: &mut Vec<(f64, u32)>, k: usize, x: (f64, u32)) {
+    let cmp = |s: &(f64, u32)| s.0.total_cmp(&x.0).then(s.1.cmp(&x.1));
+    if out.len() == k {
+        if cmp(&out[k - 1]).is_le() {
+            return;
+        }
+        out.pop();
+    }
+    let pos = out.partition_point(|s| cmp(s).is_lt());
+    out.insert(pos, x);
+}
+
+/// Builds the subtree over `items` (which start at position `offset` of the level) and
+/// returns its node index.
+fn build<const D: usize>(items: &mut [Item<D>], offset: u32, nodes: &mut Vec<Node<D>>) -> u32 {
+    let mut lo = [f64::INFINITY; D];
+    let mut hi = [f64::NEG_INFINITY; D];
+    let mut min_a = f64::INFINITY;
+    let mut max_b = f64::NEG_INFINITY;
+    for it in items.iter() {
+        for k in 0..D {
+            lo[k] = lo[k].min(it.p[k]);
+            hi[k] = hi[k].max(it.p[k]);
+        }
+        min_a = min_a.min(it.a);
+        max_b = max_b.max(it.b);
+    }
+    let index = nodes.len() as u32;
+    let end = offset + items.len() as u32;
+    nodes.push(Node { lo, hi, min_a, max_b, start: offset, end, left: NONE, right: NONE });
+    if items.len() > LEAF {
+        let mut axis = 0;
+        for k in 1..D {
+            if hi[k] - lo[k] > hi[axis] - lo[axis] {
+                axis = k;
+            }
+        }
+        let mid = items.len() / 2;
+        items.select_nth_unstable_by(mid, |x, y| {
+            x.p[axis].total_cmp(&y.p[axis]).then(x.id.cmp(&y.id))
+        });
+        let (l, r) = items.split_at_mut(mid);
+        let left = build(l, offset, nodes);
+        let right = build(r, offset + mid as u32, nodes);
+        let n = &mut nodes[index as usize];
+        n.left = left;
+        n.right = right;
+    }
+    index
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn brute_sorted<const D: usize>(
+        pts: &[([f64; D], f64, f64)],
+        key: impl Fn(&[f64; D], f64, f64) -> f64,
+    ) -> Vec<(f64, u32)> {
+        let mut v: Vec<(f64, u32)> =
+            pts.iter().enumerate().map(|(i, (p, a, b))| (key(p, *a, *b), i as u32)).collect();
+        v.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+        v
+    }
+
+    /// Points on a coarse lattice, so that ties and duplicates are frequent.
+    fn points(n: usize) -> impl Strategy<Value = Vec<([f64; 3], f64, f64)>> {
+        prop::collection::vec(
+            ([0u8..6, 0u8..6, 0u8..6], 0u8..5, 0u8..8).prop_map(|(p, a, b)| {
+                (p.map(|c| f64::from(c) * 0.5), f64::from(a), f64::from(b) * 0.4)
+            }),
+            1..n,
+        )
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(48))]
+
+        /// Every query equals brute force (including the tie order), whatever the number of
+        /// levels, after changes of `b`.
+        #[test]
+        fn queries_equal_brute_force(
+            mut pts in points(700),
+            q in [0.0f64..3.0, 0.0f64..3.0, 0.0f64..3.0],
+            k in 1usize..9,
+            w in 0.0f64..3.0,
+            changes in prop::collection::vec((0usize..700, 0u8..8), 0..40),
+        ) {
+            let mut f = KdForest::<3>::default();
+            for (i, (p, a, b)) in pts.iter().enumerate() {
+                f.insert(i as u32, *p, *a, *b);
+            }
+            for (i, b) in changes {
+                let i = i % pts.len();
+                pts[i].2 = f64::from(b) * 0.3;
+                f.set_b(i as u32, pts[i].2);
+            }
+            prop_assert_eq!(f.len(), pts.len());
+            let by_dist = brute_sorted(&pts, |p, _, _| dist2(p, &q).sqrt());
+            let nearest = f.nearest(&q, (NONE, f64::INFINITY)).unwrap();
+            prop_assert_eq!(nearest, (by_dist[0].1, by_dist[0].0));
+            // Started from a known point: the same answer.
+            let s = by_dist[by_dist.len() / 2];
+            prop_assert_eq!(f.nearest(&q, (s.1, s.0)).unwrap(), nearest);
+
+            let skip = by_dist[0].1;
+            let mut out = Vec::new();
+            f.k_nearest(&q, k, skip, &mut out);
+            let want: Vec<(f64, u32)> =
+                by_dist.iter().copied().filter(|x| x.1 != skip).take(k).collect();
+            prop_assert_eq!(&out, &want);
+
+            let mut least: Vec<(f64, u32, f64)> = Vec::new();
+            f.least_a_plus_distance(&q, w, k, &mut least);
+            let want = brute_sorted(&pts, |p, a, _| a + w * dist2(p, &q).sqrt());
+            let got: Vec<(f64, u32)> = least.iter().map(|x| (x.0, x.1)).collect();
+            prop_assert_eq!(&got[..], &want[..k.min(want.len())]);
+            for x in &least {
+                prop_assert_eq!(x.2.to_bits(), dist2(&pts[x.1 as usize].0, &q).sqrt().to_bits());
+            }
+
+            let mut rev = Vec::new();
+            f.within_own_b(&q, &mut rev);
+            rev.sort_unstable();
+            let want: Vec<u32> = (0..pts.len() as u32)
+                .filter(|&i| dist2(&pts[i as usize].0, &q).sqrt() <= pts[i as usize].2)
+                .collect();
+            prop_assert_eq!(rev, want);
+        }
+    }
+
+    #[test]
+    fn empty_forest_answers_nothing() {
+        let f = KdForest::<2>::default();
+        assert_eq!(f.nearest(&[0.0, 0.0], (NONE, f64::INFINITY)), None);
+        let mut out = Vec::new();
+        f.k_nearest(&[0.0, 0.0], 3, NONE, &mut out);
+        assert!(out.is_empty());
+    }
+
+    /// Many identical points (clipped actions) are fine: no bucket overflows.
+    #[test]
+    fn thousands_of_identical_points() {
+        let mut f = KdForest::<4>::default();
+        for i in 0..5000u32 {
+            f.insert(i, [6.0, -6.0, 6.0, 6.0], 1.0, 0.0);
+        }
+        f.insert(5000, [6.0, -6.0, 6.0, 5.0], 0.0, 0.0);
+        assert_eq!(f.nearest(&[6.0, -6.0, 6.0, 6.0], (NONE, f64::INFINITY)), Some((0, 0.0)));
+        assert_eq!(f.nearest(&[6.0, -6.0, 6.0, 4.0], (NONE, f64::INFINITY)), Some((5000, 1.0)));
+        let mut out: Vec<(f64, u32, f64)> = Vec::new();
+        f.least_a_plus_distance(&[6.0, -6.0, 6.0, 6.0], 0.5, 2, &mut out);
+        assert_eq!(out, vec![(0.5, 5000, 1.0), (1.0, 0, 0.0)]);
+    }
+}
