@@ -1,14 +1,21 @@
-//! Wall time per GFI iteration against table size, for tables filled with random actions and
-//! for tables grown by GFI itself. `cargo run --release -p gfi-core --example scaling`.
+//! Wall time of one GFI iteration against table size, on tables filled with random actions
+//! (as in the criterion bench) and on tables grown by GFI itself, up to a given size (default
+//! 10^5). A quick look at the scaling beside `cargo bench -p gfi-core`:
+//!
+//! ```text
+//! cargo run --release -p gfi-core --example scaling -- [max size] [steps per size] [exact | leaves per tree]
+//! ```
 #![allow(clippy::print_stdout)]
 
 use std::time::Instant;
 
 use gfi_core::rng::{stream, uniform};
 use gfi_core::{
-    ActionBounds, GfiConfig, Learner, LearnerConfig, Method, Outcome, Plant, PlantFailure, Region,
+    ActionBounds, ActionSearch, GfiConfig, Learner, LearnerConfig, Method, Outcome, Plant,
+    PlantFailure, Region,
 };
 
+/// The bench's cheap linear plant: result_k = Σ_i c_ki a_i, effort = Σ a_i².
 #[derive(Clone)]
 struct Cheap<const N: usize, const M: usize>;
 impl<const N: usize, const M: usize> Plant<N, M> for Cheap<N, M> {
@@ -26,33 +33,59 @@ impl<const N: usize, const M: usize> Plant<N, M> for Cheap<N, M> {
     }
 }
 
-fn main() {
-    let arg: Vec<String> = std::env::args().collect();
-    let max: usize = arg.get(1).and_then(|s| s.parse().ok()).unwrap_or(100_000);
-    let mut plant = Cheap::<1, 12>;
-    let cfg = LearnerConfig::new(
-        Method::Gfi(GfiConfig::default()),
-        Region::new(vec![0.0], vec![2500.0]),
-        1,
-    );
-    let mut l = Learner::<1, 12>::new(cfg, plant.bounds()).unwrap();
+fn per_iteration<const N: usize, const M: usize>(l: &Learner<N, M>, steps: u64) -> f64 {
+    let mut c = l.clone();
+    let t = Instant::now();
+    c.run(&mut Cheap::<N, M>, steps).unwrap_or_else(|e| panic!("GFI step failed: {e}"));
+    t.elapsed().as_secs_f64() * 1e6 / steps as f64
+}
+
+fn scaling<const N: usize, const M: usize>(
+    region: Region,
+    max: usize,
+    steps: u64,
+    search: ActionSearch,
+) {
+    let mut gfi = GfiConfig::default();
+    gfi.screen.action_search = search;
+    let cfg = LearnerConfig::new(Method::Gfi(gfi), region, 1);
+    let bounds = Cheap::<N, M>.bounds();
+    let mut random = Learner::<N, M>::new(cfg.clone(), bounds.clone()).expect("valid config");
+    let mut grown = Learner::<N, M>::new(cfg, bounds).expect("valid config");
     let mut rng = stream(99, "bench-fill", 0);
-    let mut filled = 0;
+    let draw = |rng: &mut gfi_core::rng::GfiRng| -> [f64; M] {
+        std::array::from_fn(|_| uniform(rng, 0.0, 3.0))
+    };
+    let seeds: Vec<[f64; M]> = (0..10).map(|_| draw(&mut rng)).collect();
+    grown.seed(&mut Cheap::<N, M>, &seeds).expect("seeds execute");
+    println!("N = {N}, M = {M}, {search:?}: µs per GFI iteration ({steps} from each size)");
+    println!("{:>9} {:>14} {:>14}", "entries", "random fill", "GFI-grown");
     let mut size = 100;
     while size <= max {
-        let acts: Vec<[f64; 12]> = (0..size - filled)
-            .map(|_| std::array::from_fn(|_| uniform(&mut rng, 0.0, 3.0)))
-            .collect();
-        l.seed(&mut plant, &acts).unwrap();
-        filled = size;
-        let mut c = l.clone();
-        let t = Instant::now();
-        let n: u64 = std::env::var("STEPS").ok().and_then(|s| s.parse().ok()).unwrap_or(200);
-        c.run(&mut plant, n).unwrap();
+        let fill: Vec<[f64; M]> = (random.table().len()..size).map(|_| draw(&mut rng)).collect();
+        random.seed(&mut Cheap::<N, M>, &fill).expect("fill executes");
+        let more = size as u64 - grown.iteration();
+        grown.run(&mut Cheap::<N, M>, more).expect("GFI grows the table");
         println!(
-            "random fill {size:>7}: {:>10.1} us/iteration",
-            t.elapsed().as_secs_f64() * 1e6 / n as f64
+            "{size:>9} {:>14.1} {:>14.1}",
+            per_iteration(&random, steps),
+            per_iteration(&grown, steps)
         );
         size *= 10;
     }
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let max = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(100_000);
+    let steps = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(500);
+    let search = match args.get(3).map(String::as_str) {
+        None => ActionSearch::default(),
+        Some("exact") => ActionSearch::Exact,
+        Some(leaves) => ActionSearch::Budgeted {
+            leaves_per_tree: leaves.parse().expect("leaves per tree: a number or `exact`"),
+        },
+    };
+    scaling::<1, 12>(Region::new(vec![0.0], vec![2500.0]), max, steps, search);
+    scaling::<2, 18>(Region::new(vec![0.0, 0.0], vec![2500.0, 1200.0]), max, steps, search);
 }

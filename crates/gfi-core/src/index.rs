@@ -18,7 +18,7 @@
 //! reverse queries. Building static trees by median splits sidesteps duplicates entirely.
 
 /// Largest number of points in a leaf.
-const LEAF: usize = 12;
+const LEAF: usize = 32;
 /// Size of the linear buffer; level j holds `BUFFER << j` points.
 const BUFFER: usize = 64;
 /// Depth limit of the explicit stacks (a balanced tree of 2^32 points is ~30 deep).
@@ -97,6 +97,10 @@ trait Visitor<const D: usize> {
     fn node_bound(&self, node: &Node<D>) -> f64;
     fn limit(&self) -> f64;
     fn visit(&mut self, item: &Item<D>);
+    /// Leaves a query may visit per tree (budgeted searches); unlimited by default.
+    fn leaf_budget(&self) -> usize {
+        usize::MAX
+    }
 }
 
 /// A dynamic point index in R^D with augmented values (see the module documentation).
@@ -153,8 +157,11 @@ impl<const D: usize> KdForest<D> {
             self.scratch.append(&mut level.items);
             level.nodes.clear();
         }
+        // Copied rather than swapped, so that each level keeps a buffer of its own size and
+        // a warm forest stops allocating.
         let level = &mut self.levels[j];
-        std::mem::swap(&mut level.items, &mut self.scratch);
+        level.items.clear();
+        level.items.extend_from_slice(&self.scratch);
         level.nodes.clear();
         build(&mut level.items, 0, &mut level.nodes);
         for (pos, it) in level.items.iter().enumerate() {
@@ -210,7 +217,8 @@ impl<const D: usize> KdForest<D> {
             let mut stack = [(0u32, 0.0f64); MAX_DEPTH + 2];
             stack[0] = (0, v.node_bound(&level.nodes[0]));
             let mut top = 1;
-            while top > 0 {
+            let mut leaves_left = v.leaf_budget();
+            while top > 0 && leaves_left > 0 {
                 top -= 1;
                 let (node, bound) = stack[top];
                 if bound > v.limit() {
@@ -218,6 +226,7 @@ impl<const D: usize> KdForest<D> {
                 }
                 let nd = &level.nodes[node as usize];
                 if nd.left == NONE {
+                    leaves_left -= 1;
                     for it in &level.items[nd.start as usize..nd.end as usize] {
                         v.visit(it);
                     }
@@ -244,13 +253,25 @@ impl<const D: usize> KdForest<D> {
 
     /// The point nearest to `q` as (id, distance), the lower id among equally near points.
     /// `start` is a known (id, distance) pair (for example an entry a query point was made
-    /// from), or `(u32::MAX, +∞)`: only points no farther than it are searched.
-    pub(crate) fn nearest(&self, q: &[f64; D], start: (u32, f64)) -> Option<(u32, f64)> {
+    /// from), or `(u32::MAX, +∞)`: only points no farther than it are searched. With
+    /// `leaves_per_tree`, each tree's depth-first search (nearer child first) stops after that
+    /// many leaves: the answer is then the nearest point seen, never farther than `start`, and
+    /// the search costs O(leaves · log n) (the buffer is always scanned whole).
+    pub(crate) fn nearest(
+        &self,
+        q: &[f64; D],
+        start: (u32, f64),
+        leaves_per_tree: Option<usize>,
+    ) -> Option<(u32, f64)> {
         struct Nearest<'q, const D: usize> {
             q: &'q [f64; D],
             best: (u32, f64),
+            budget: usize,
         }
         impl<const D: usize> Visitor<D> for Nearest<'_, D> {
+            fn leaf_budget(&self) -> usize {
+                self.budget
+            }
             fn node_bound(&self, n: &Node<D>) -> f64 {
                 box_dist2(self.q, &n.lo, &n.hi).sqrt()
             }
@@ -264,7 +285,8 @@ impl<const D: usize> KdForest<D> {
                 }
             }
         }
-        let mut v = Nearest { q, best: start };
+        let budget = leaves_per_tree.unwrap_or(usize::MAX).max(1);
+        let mut v = Nearest { q, best: start, budget };
         self.walk(&mut v);
         (v.best.0 != NONE).then_some(v.best)
     }
@@ -488,11 +510,11 @@ mod tests {
             }
             prop_assert_eq!(f.len(), pts.len());
             let by_dist = brute_sorted(&pts, |p, _, _| dist2(p, &q).sqrt());
-            let nearest = f.nearest(&q, (NONE, f64::INFINITY)).unwrap();
+            let nearest = f.nearest(&q, (NONE, f64::INFINITY), None).unwrap();
             prop_assert_eq!(nearest, (by_dist[0].1, by_dist[0].0));
             // Started from a known point: the same answer.
             let s = by_dist[by_dist.len() / 2];
-            prop_assert_eq!(f.nearest(&q, (s.1, s.0)).unwrap(), nearest);
+            prop_assert_eq!(f.nearest(&q, (s.1, s.0), None).unwrap(), nearest);
 
             let skip = by_dist[0].1;
             let mut out = Vec::new();
@@ -523,7 +545,7 @@ mod tests {
     #[test]
     fn empty_forest_answers_nothing() {
         let f = KdForest::<2>::default();
-        assert_eq!(f.nearest(&[0.0, 0.0], (NONE, f64::INFINITY)), None);
+        assert_eq!(f.nearest(&[0.0, 0.0], (NONE, f64::INFINITY), None), None);
         let mut out = Vec::new();
         f.k_nearest(&[0.0, 0.0], 3, NONE, &mut out);
         assert!(out.is_empty());
@@ -537,8 +559,11 @@ mod tests {
             f.insert(i, [6.0, -6.0, 6.0, 6.0], 1.0, 0.0);
         }
         f.insert(5000, [6.0, -6.0, 6.0, 5.0], 0.0, 0.0);
-        assert_eq!(f.nearest(&[6.0, -6.0, 6.0, 6.0], (NONE, f64::INFINITY)), Some((0, 0.0)));
-        assert_eq!(f.nearest(&[6.0, -6.0, 6.0, 4.0], (NONE, f64::INFINITY)), Some((5000, 1.0)));
+        assert_eq!(f.nearest(&[6.0, -6.0, 6.0, 6.0], (NONE, f64::INFINITY), None), Some((0, 0.0)));
+        assert_eq!(
+            f.nearest(&[6.0, -6.0, 6.0, 4.0], (NONE, f64::INFINITY), None),
+            Some((5000, 1.0))
+        );
         let mut out: Vec<(f64, u32, f64)> = Vec::new();
         f.least_a_plus_distance(&[6.0, -6.0, 6.0, 6.0], 0.5, 2, &mut out);
         assert_eq!(out, vec![(0.5, 5000, 1.0), (1.0, 0, 0.0)]);

@@ -9,7 +9,7 @@ use crate::plant::{ActionBounds, Outcome, Plant};
 use crate::query::{Penalty, Scored, affine_weights, best_entries};
 use crate::rng::{GfiRng, standard_normal, stream, uniform, weighted_index};
 use crate::screen::{RunningMedian, log_p_within};
-use crate::table::{Entry, Origin, Table};
+use crate::table::{ActionSearch, Entry, Origin, Table};
 
 /// Parameters of the probability-of-success screen (see [`crate::screen`]). Defaults are the
 /// spec's proposals (ours, not the paper's).
@@ -34,6 +34,9 @@ pub struct ScreenConfig {
     pub predicted_effort: bool,
     /// Floor of the sensitivities (default 1e-6).
     pub sensitivity_floor: f64,
+    /// How the nearest stored action is searched (default: budgeted, which is exact on tables
+    /// of up to about 1500 entries and logarithmic in cost beyond; ours).
+    pub action_search: ActionSearch,
 }
 
 impl Default for ScreenConfig {
@@ -48,6 +51,7 @@ impl Default for ScreenConfig {
             effort_sigma0: 1.0,
             predicted_effort: true,
             sensitivity_floor: 1e-6,
+            action_search: ActionSearch::default(),
         }
     }
 }
@@ -219,6 +223,13 @@ impl LearnerConfig {
                     reason: "must be >= 0",
                 });
             }
+            if let ActionSearch::Budgeted { leaves_per_tree: 0 } = s.action_search {
+                return Err(GfiError::InvalidConfig {
+                    name: "leaves_per_tree",
+                    value: 0.0,
+                    reason: "must be >= 1",
+                });
+            }
             if !s.goal_effort.is_finite() {
                 return Err(GfiError::InvalidConfig {
                     name: "goal_effort",
@@ -341,6 +352,8 @@ pub struct Learner<const N: usize, const M: usize> {
     member_results: Vec<[f64; N]>,
     lambda: Vec<f64>,
     sens_scratch: Vec<f64>,
+    /// The nearest stored action of each candidate, found by the screen.
+    candidate_nearest: Vec<Option<(usize, f64)>>,
 }
 
 impl<const N: usize, const M: usize> Learner<N, M> {
@@ -372,6 +385,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             member_results: Vec::new(),
             lambda: vec![0.0; N + 1],
             sens_scratch: Vec::with_capacity(N + 1),
+            candidate_nearest: Vec::new(),
         })
     }
 
@@ -433,7 +447,9 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         Ok(())
     }
 
-    /// Executes `action` and stores the trial.
+    /// Executes `action` and stores the trial. `nearest` is the action's nearest stored entry
+    /// when the screen has already found it (`None`: search here).
+    #[allow(clippy::too_many_arguments)] // private; the arguments are the StepReport's fields
     fn execute<P: Plant<N, M>>(
         &mut self,
         plant: &mut P,
@@ -442,6 +458,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         goal: Option<[f64; N]>,
         log_p: Option<f64>,
         candidates: usize,
+        nearest: Option<Option<(usize, f64)>>,
     ) -> Result<StepReport<N, M>, GfiError> {
         let outcome = match plant.execute(&action) {
             Ok(o) => {
@@ -465,7 +482,14 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         };
         if let Some(o) = &outcome {
             // Sensitivities against the nearest stored action, before this entry is added.
-            if let Some((j, d)) = self.table.nearest_action(&action)
+            let nearest = match nearest {
+                Some(known) => known,
+                None => self.table.nearest_action(
+                    &action,
+                    self.screen().map(|s| s.action_search).unwrap_or_default(),
+                ),
+            };
+            if let Some((j, d)) = nearest
                 && d > 0.0
                 && let Some(rj) = self.table.entries()[j].result
             {
@@ -507,7 +531,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             self.check_action(a)?;
         }
         for a in actions {
-            self.execute(plant, *a, Origin::Seed, None, None, 0)?;
+            self.execute(plant, *a, Origin::Seed, None, None, 0, None)?;
         }
         Ok(())
     }
@@ -522,7 +546,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                 });
                 let mut a = a;
                 self.bounds.clip(&mut a);
-                self.execute(plant, a, Origin::Random, None, None, 0)
+                self.execute(plant, a, Origin::Random, None, None, 0, None)
             }
             Method::Gfi(_) | Method::Moore(_) => self.guided_step(plant),
         }
@@ -592,9 +616,12 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         self.sensitivities_into(&mut sens);
         let mut best: Option<(usize, f64, f64)> = None; // (candidate, log p, predicted penalty)
         let mut fallback: Option<(usize, f64)> = None; // lowest predicted effort
+        let mut nearest = std::mem::take(&mut self.candidate_nearest);
+        nearest.clear();
         for (ci, (a, _, hint)) in candidates.iter().enumerate() {
-            let (log_p, pred_pen, pred_eff) =
+            let (log_p, pred_pen, pred_eff, nn) =
                 self.score(plant, a, *hint, &goal, &screen, &sens, &penalty);
+            nearest.push(nn);
             if fallback.is_none_or(|(_, e)| pred_eff < e) {
                 fallback = Some((ci, pred_eff));
             }
@@ -616,13 +643,16 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             (None, None) => {
                 self.candidates = candidates;
                 self.sens_scratch = sens;
+                self.candidate_nearest = nearest;
                 return Err(GfiError::EmptyTable);
             }
         };
         let (action, origin, _) = candidates[chosen];
+        let known = nearest[chosen];
         self.candidates = candidates;
         self.sens_scratch = sens;
-        self.execute(plant, action, origin, Some(goal), Some(log_p), count)
+        self.candidate_nearest = nearest;
+        self.execute(plant, action, origin, Some(goal), Some(log_p), count, Some(known))
     }
 
     fn local_modifications(
@@ -706,7 +736,8 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         }
     }
 
-    /// Log probability of success, predicted penalty and predicted effort of candidate `a`.
+    /// Log probability of success, predicted penalty and predicted effort of candidate `a`, and
+    /// its nearest stored action (entry, scaled distance).
     fn score<P: Plant<N, M>>(
         &self,
         plant: &P,
@@ -716,17 +747,19 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         screen: &ScreenConfig,
         sens: &[f64],
         penalty: &Penalty,
-    ) -> (f64, f64, f64) {
+    ) -> (f64, f64, f64, Option<(usize, f64)>) {
         let nearest = if hint == usize::MAX {
-            self.table.nearest_action(a)
+            self.table.nearest_action(a, screen.action_search)
         } else {
-            self.table.nearest_action_near(a, hint)
+            self.table.nearest_action_near(a, hint, screen.action_search)
         };
         let Some((nn, d)) = nearest else {
-            return (f64::NEG_INFINITY, f64::INFINITY, f64::INFINITY);
+            return (f64::NEG_INFINITY, f64::INFINITY, f64::INFINITY, None);
         };
         let e = &self.table.entries()[nn];
-        let Some(mu) = e.result else { return (f64::NEG_INFINITY, f64::INFINITY, f64::INFINITY) };
+        let Some(mu) = e.result else {
+            return (f64::NEG_INFINITY, f64::INFINITY, f64::INFINITY, nearest);
+        };
         let mut log_p = 0.0;
         let mut err2 = 0.0;
         for k in 0..N {
@@ -744,6 +777,6 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             let sigma = screen.effort_sigma0 + screen.spread_scale * sens[N] * d;
             log_p += log_p_within(screen.goal_effort, screen.effort_tol, mu_e, sigma);
         }
-        (log_p, penalty.of(mu_e, err2.sqrt()), mu_e)
+        (log_p, penalty.of(mu_e, err2.sqrt()), mu_e, nearest)
     }
 }

@@ -58,4 +58,4 @@ pub use learner::{
 pub use persist::{FORMAT_VERSION, MAGIC};
 pub use plant::{ActionBounds, Outcome, Plant, PlantFailure};
 pub use query::{Penalty, Performance};
-pub use table::{Entry, Origin, Table};
+pub use table::{ActionSearch, Entry, Origin, Table};

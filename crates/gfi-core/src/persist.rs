@@ -18,8 +18,9 @@ use crate::table::{Entry, Origin};
 
 /// Magic bytes at the start of a saved learner.
 pub const MAGIC: [u8; 8] = *b"GFILRNR\0";
-/// The format version this build writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+/// The format version this build writes and reads. 2: the screen configuration gained
+/// `action_search` (version 1 files are refused with `UnsupportedVersion`).
+pub const FORMAT_VERSION: u32 = 2;
 const HEADER: usize = 8 + 4 + 8;
 
 #[derive(Serialize, Deserialize)]

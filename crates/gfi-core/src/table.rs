@@ -6,6 +6,39 @@ use serde::{Deserialize, Serialize};
 
 use crate::index::KdForest;
 
+/// How the nearest stored action is searched (for the probability-of-success screen and the
+/// sensitivity estimates).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ActionSearch {
+    /// The exact nearest entry (the lower index among equally near ones). In 12–18 dimensions
+    /// its cost grows with the table faster than logarithmically.
+    Exact,
+    /// A depth-first search (nearer child first) that visits at most `leaves_per_tree` leaves
+    /// of each of the index's O(log n) trees: O(log n) per query. The entry found is never
+    /// farther than the candidate's parent entry, and equals the exact answer while every tree
+    /// has at most that many leaves: on tables of up to 64 · leaves_per_tree − 1 entries (2047
+    /// at the default, so every Table 2 run is exact).
+    Budgeted {
+        /// Leaves of 32 entries per tree (≥ 1; default 32).
+        leaves_per_tree: usize,
+    },
+}
+
+impl Default for ActionSearch {
+    fn default() -> Self {
+        ActionSearch::Budgeted { leaves_per_tree: 32 }
+    }
+}
+
+impl ActionSearch {
+    fn leaves(self) -> Option<usize> {
+        match self {
+            ActionSearch::Exact => None,
+            ActionSearch::Budgeted { leaves_per_tree } => Some(leaves_per_tree),
+        }
+    }
+}
+
 /// How an entry's action was produced.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Origin {
@@ -132,22 +165,33 @@ impl<const N: usize, const M: usize> Table<N, M> {
 
     /// The nearest successful entry to `a` in scaled action space and the scaled distance; the
     /// lower index among equally near entries.
-    pub(crate) fn nearest_action(&self, a: &[f64; M]) -> Option<(usize, f64)> {
+    pub(crate) fn nearest_action(
+        &self,
+        a: &[f64; M],
+        search: ActionSearch,
+    ) -> Option<(usize, f64)> {
         self.action_index
-            .nearest(&self.scaled(a), (u32::MAX, f64::INFINITY))
+            .nearest(&self.scaled(a), (u32::MAX, f64::INFINITY), search.leaves())
             .map(|(j, d)| (j as usize, d))
     }
 
     /// [`Table::nearest_action`] when a stored entry `hint` near `a` is known (the entry a
     /// candidate was made from): the search starts from it, which prunes from the first node.
     /// Falls back to the plain search when `hint` has no result.
-    pub(crate) fn nearest_action_near(&self, a: &[f64; M], hint: usize) -> Option<(usize, f64)> {
+    pub(crate) fn nearest_action_near(
+        &self,
+        a: &[f64; M],
+        hint: usize,
+        search: ActionSearch,
+    ) -> Option<(usize, f64)> {
         let q = self.scaled(a);
         let Some(h) = self.entries.get(hint).filter(|e| e.result.is_some()) else {
-            return self.nearest_action(a);
+            return self.nearest_action(a, search);
         };
         let r = dist(&self.scaled(&h.action), &q);
-        self.action_index.nearest(&q, (hint as u32, r)).map(|(j, d)| (j as usize, d))
+        self.action_index
+            .nearest(&q, (hint as u32, r), search.leaves())
+            .map(|(j, d)| (j as usize, d))
     }
 
     /// Adds an entry, updates the indices and the goodness of every entry whose K-neighbourhood
@@ -245,7 +289,9 @@ impl<const N: usize, const M: usize> Table<N, M> {
     /// The successful entry nearest to `goal` in result space and its distance (the lower
     /// index among equally near entries).
     pub(crate) fn nearest_result(&self, goal: &[f64; N]) -> Option<(usize, f64)> {
-        self.result_index.nearest(goal, (u32::MAX, f64::INFINITY)).map(|(j, d)| (j as usize, d))
+        self.result_index
+            .nearest(goal, (u32::MAX, f64::INFINITY), None)
+            .map(|(j, d)| (j as usize, d))
     }
 
     /// The `size` successful entries with the least effort + `weight` · ‖result − goal‖, as
@@ -309,11 +355,96 @@ mod tests {
                 .map(|(j, e)| (dist(&t.scaled(&e.action), &q), j))
                 .min_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)))
                 .map(|(d, j)| (j, d));
-            let (j, d) = t.nearest_action_near(&a, hint).unwrap();
+            let (j, d) = t.nearest_action_near(&a, hint, ActionSearch::Exact).unwrap();
             let (bj, bd) = brute.unwrap();
             assert_eq!(d.to_bits(), bd.to_bits());
             assert_eq!(j, bj);
-            assert_eq!(t.nearest_action(&a), Some((bj, bd)));
+            assert_eq!(t.nearest_action(&a, ActionSearch::Exact), Some((bj, bd)));
         }
+    }
+}
+
+#[cfg(test)]
+mod budget_tests {
+    use super::*;
+    use crate::rng::{standard_normal, stream, uniform};
+
+    /// A table of scaled actions uniform in [0, 0.5]^12 (the bench's random fill, where the
+    /// nearest-neighbour distance at 20 000 entries is about the local-modification step).
+    fn clustered(n: usize) -> Table<1, 12> {
+        let mut rng = stream(8, "budget-test", 0);
+        let mut t = Table::<1, 12>::new(5, [1.0; 12], false, true);
+        for _ in 0..n {
+            let action: [f64; 12] = std::array::from_fn(|_| uniform(&mut rng, 0.0, 0.5));
+            t.push(Entry {
+                action,
+                result: Some([action.iter().sum::<f64>()]),
+                effort: 1.0,
+                goodness: 0.0,
+                in_range: true,
+                origin: Origin::Random,
+            });
+        }
+        t
+    }
+
+    /// Queries like the screen's: a random entry moved by the local-modification spread, with
+    /// that entry as the hint.
+    fn queries(t: &Table<1, 12>, count: usize) -> Vec<([f64; 12], usize)> {
+        let mut rng = stream(8, "budget-test", 1);
+        (0..count)
+            .map(|_| {
+                let hint = (uniform(&mut rng, 0.0, t.len() as f64) as usize).min(t.len() - 1);
+                let base = t.entries()[hint].action;
+                (std::array::from_fn(|i| base[i] + 0.05 * standard_normal(&mut rng)), hint)
+            })
+            .collect()
+    }
+
+    /// Up to 64 · leaves_per_tree − 1 entries every tree is searched whole: the budgeted
+    /// search is the exact one.
+    #[test]
+    fn budgeted_search_is_exact_on_small_tables() {
+        let t = clustered(2047);
+        let search = ActionSearch::Budgeted { leaves_per_tree: 32 };
+        for (q, hint) in queries(&t, 300) {
+            assert_eq!(
+                t.nearest_action_near(&q, hint, search),
+                t.nearest_action_near(&q, hint, ActionSearch::Exact)
+            );
+            assert_eq!(t.nearest_action(&q, search), t.nearest_action(&q, ActionSearch::Exact));
+        }
+    }
+
+    /// On a larger table the budgeted answer is never nearer than the exact one nor farther
+    /// than the hint, and it is the exact one for most queries: measured 2026-12-14 at 20 000
+    /// entries and 32 leaves per tree, 99.5 % of local-modification queries (mean distance
+    /// ratio 1.001) and 77 % of queries from a far hint (ratio 1.027).
+    #[test]
+    fn budgeted_search_bounds_and_recall() {
+        let t = clustered(20_000);
+        let search = ActionSearch::default();
+        let local = queries(&t, 400);
+        let mut rng = stream(8, "budget-test", 2);
+        let far: Vec<([f64; 12], usize)> = (0..400)
+            .map(|i| (std::array::from_fn(|_| uniform(&mut rng, 0.0, 0.5)), (i * 37) % t.len()))
+            .collect();
+        let mut measured = Vec::new();
+        for qs in [&local, &far] {
+            let (mut same, mut ratio) = (0, 0.0);
+            for (q, hint) in qs.iter() {
+                let (bj, bd) = t.nearest_action_near(q, *hint, search).unwrap();
+                let (ej, ed) = t.nearest_action_near(q, *hint, ActionSearch::Exact).unwrap();
+                let hd = dist(&t.scaled(&t.entries()[*hint].action), &t.scaled(q));
+                assert!(bd >= ed && bd <= hd, "budgeted {bd}, exact {ed}, hint {hd}");
+                let bq = dist(&t.scaled(&t.entries()[bj].action), &t.scaled(q));
+                assert_eq!(bq.to_bits(), bd.to_bits());
+                same += usize::from(bj == ej);
+                ratio += bd / ed;
+            }
+            measured.push((same as f64 / qs.len() as f64, ratio / qs.len() as f64));
+        }
+        assert!(measured[0].0 >= 0.97 && measured[0].1 <= 1.01, "{measured:?}");
+        assert!(measured[1].0 >= 0.7 && measured[1].1 <= 1.05, "{measured:?}");
     }
 }

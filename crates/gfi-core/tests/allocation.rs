@@ -1,9 +1,8 @@
-//! Allocations per GFI iteration, counted with a counting global allocator. The learner's own
-//! candidate generation and screening reuse scratch buffers; what remains comes from the table's
-//! growth and from the heaps and stacks inside rstar's neighbour queries, whose count grows with
-//! the table (measured 32 per iteration at 200 entries, 47 at 2000; an open point of the
-//! gfi-core issue). This test pins those numbers so that a regression shows. One test in this
-//! file, so no other test thread allocates while it counts.
+//! Allocations per GFI iteration, counted with a counting global allocator. Queries (the
+//! penalty search, the neighbour searches of the screen and of the goodness update) run on
+//! fixed-size stacks and reused buffers and allocate nothing; what remains is the table's own
+//! growth (the entry list and the index's levels doubling), a fraction of an allocation per
+//! iteration. One test in this file, so no other test thread allocates while it counts.
 #![allow(unsafe_code)] // a GlobalAlloc impl is unsafe by definition; it only forwards to System.
 
 mod common;
@@ -60,8 +59,18 @@ fn allocations_per_iteration_stay_within_the_measured_bounds() {
         per_iteration.push(n as f64 / 100.0);
     }
     let [small, large] = [per_iteration[0], per_iteration[1]];
-    // Measured 2026-12-14: 32.2 and 46.8 (34.1 and 75.1 before the ball-limited search).
-    assert!(small < 45.0, "allocations per iteration at 200 entries: {per_iteration:?}");
-    assert!(large < 100.0, "allocations per iteration at 2000 entries: {per_iteration:?}");
+    // Measured 2026-12-14: 0.20 and 0.26 (32.2 and 46.8 with the rstar indices before).
+    assert!(small < 0.5, "allocations per iteration at 200 entries: {per_iteration:?}");
+    assert!(large < 0.5, "allocations per iteration at 2000 entries: {per_iteration:?}");
+
+    // The best-entry search allocates nothing once its output buffer has its size.
+    let mut out = Vec::with_capacity(32);
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    for i in 0..1000 {
+        let goal = [i as f64 * 2.5];
+        gfi_core::query::best_entries(l.table(), &goal, &l.config().penalty, 32, &mut out);
+        std::hint::black_box(&out);
+    }
+    assert_eq!(ALLOCATIONS.load(Ordering::SeqCst) - before, 0, "best_entries allocated");
     std::hint::black_box(per_iteration);
 }
