@@ -35,7 +35,8 @@ fn random_actions<const M: usize>(count: usize, rng: &mut gfi_core::rng::GfiRng)
 }
 
 /// One GFI iteration on a table of (about) `size` entries: the learner is cloned every 16
-/// iterations (outside the timing), so the table grows by at most 16 during a measurement.
+/// iterations (outside the timing), so the table grows by at most 16 during a measurement. The
+/// clone reserves room for those 16, or its first push would copy the whole entry list.
 fn sizes<const N: usize, const M: usize>(c: &mut Criterion, name: &str, region: Region) {
     let mut plant = Cheap::<N, M>;
     let cfg = LearnerConfig::new(Method::Gfi(GfiConfig::default()), region, 1);
@@ -48,7 +49,11 @@ fn sizes<const N: usize, const M: usize>(c: &mut Criterion, name: &str, region: 
         filled = size;
         g.bench_with_input(BenchmarkId::from_parameter(size), &size, |b, _| {
             b.iter_batched_ref(
-                || (l.clone(), Cheap::<N, M>),
+                || {
+                    let mut fresh = l.clone();
+                    fresh.reserve(16);
+                    (fresh, Cheap::<N, M>)
+                },
                 |(learner, p)| learner.step(p).unwrap(),
                 BatchSize::NumIterations(16),
             )

@@ -1,9 +1,10 @@
 //! Wall time of one GFI iteration against table size, on tables filled with random actions
 //! (as in the criterion bench) and on tables grown by GFI itself, up to a given size (default
+//! 10^5; the trailing `random` skips the GFI-grown tables, which take long to grow beyond
 //! 10^5). A quick look at the scaling beside `cargo bench -p gfi-core`:
 //!
 //! ```text
-//! cargo run --release -p gfi-core --example scaling -- [max size] [steps per size] [exact | leaves per tree]
+//! cargo run --release -p gfi-core --example scaling -- [max size] [steps per size] [exact | leaves per tree] [random]
 //! ```
 #![allow(clippy::print_stdout)]
 
@@ -45,6 +46,7 @@ fn scaling<const N: usize, const M: usize>(
     max: usize,
     steps: u64,
     search: ActionSearch,
+    grow: bool,
 ) {
     let mut gfi = GfiConfig::default();
     gfi.screen.action_search = search;
@@ -64,13 +66,14 @@ fn scaling<const N: usize, const M: usize>(
     while size <= max {
         let fill: Vec<[f64; M]> = (random.table().len()..size).map(|_| draw(&mut rng)).collect();
         random.seed(&mut Cheap::<N, M>, &fill).expect("fill executes");
-        let more = size as u64 - grown.iteration();
-        grown.run(&mut Cheap::<N, M>, more).expect("GFI grows the table");
-        println!(
-            "{size:>9} {:>14.1} {:>14.1}",
-            per_iteration(&random, steps),
-            per_iteration(&grown, steps)
-        );
+        let grown_cost = if grow {
+            let more = size as u64 - grown.iteration();
+            grown.run(&mut Cheap::<N, M>, more).expect("GFI grows the table");
+            format!("{:>14.1}", per_iteration(&grown, steps))
+        } else {
+            format!("{:>14}", "-")
+        };
+        println!("{size:>9} {:>14.1} {grown_cost}", per_iteration(&random, steps));
         size *= 10;
     }
 }
@@ -82,10 +85,12 @@ fn main() {
     let search = match args.get(3).map(String::as_str) {
         None => ActionSearch::default(),
         Some("exact") => ActionSearch::Exact,
+        Some("default") => ActionSearch::default(),
         Some(leaves) => ActionSearch::Budgeted {
             leaves_per_tree: leaves.parse().expect("leaves per tree: a number or `exact`"),
         },
     };
-    scaling::<1, 12>(Region::new(vec![0.0], vec![2500.0]), max, steps, search);
-    scaling::<2, 18>(Region::new(vec![0.0, 0.0], vec![2500.0, 1200.0]), max, steps, search);
+    let grow = args.get(4).map(String::as_str) != Some("random");
+    scaling::<1, 12>(Region::new(vec![0.0], vec![2500.0]), max, steps, search, grow);
+    scaling::<2, 18>(Region::new(vec![0.0, 0.0], vec![2500.0, 1200.0]), max, steps, search, grow);
 }

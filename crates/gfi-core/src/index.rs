@@ -23,7 +23,8 @@ const LEAF: usize = 32;
 const BUFFER: usize = 64;
 /// Depth limit of the explicit stacks (a balanced tree of 2^32 points is ~30 deep).
 const MAX_DEPTH: usize = 64;
-const NONE: u32 = u32::MAX;
+/// "No id": the `start` of a search with no known point.
+pub const NONE: u32 = u32::MAX;
 /// `Loc::level` of a point in the buffer.
 const IN_BUFFER: u32 = u32::MAX - 1;
 
@@ -104,8 +105,20 @@ trait Visitor<const D: usize> {
 }
 
 /// A dynamic point index in R^D with augmented values (see the module documentation).
+///
+/// ```
+/// use gfi_core::index::KdForest;
+/// let mut f = KdForest::<2>::default();
+/// for i in 0..1000u32 {
+///     let x = f64::from(i);
+///     f.insert(i, [x.sin(), x.cos()], x, 0.0);
+/// }
+/// // The exact nearest point to the origin's right, searched from scratch.
+/// let (id, d) = f.nearest(&[1.0, 0.0], (u32::MAX, f64::INFINITY), None).unwrap();
+/// assert!(d < 0.01 && id < 1000);
+/// ```
 #[derive(Debug, Clone)]
-pub(crate) struct KdForest<const D: usize> {
+pub struct KdForest<const D: usize> {
     buffer: Vec<Item<D>>,
     levels: Vec<Level<D>>,
     /// Where each id lives (`NONE` level: not stored).
@@ -128,23 +141,39 @@ impl<const D: usize> Default for KdForest<D> {
 
 impl<const D: usize> KdForest<D> {
     /// Number of stored points.
-    #[cfg(test)]
-    pub(crate) fn len(&self) -> usize {
+    pub fn len(&self) -> usize {
         self.len
     }
 
-    /// Stores point `p` under `id` (each id at most once) with augmented values `a` and `b`.
-    pub(crate) fn insert(&mut self, id: u32, p: [f64; D], a: f64, b: f64) {
+    /// Whether no point is stored.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Reserves room for `additional` more ids (and a full buffer), so that inserting them
+    /// does not reallocate outside the merges into new or larger levels.
+    pub fn reserve(&mut self, additional: usize) {
+        self.loc.reserve(additional);
+        self.buffer.reserve(BUFFER.saturating_sub(self.buffer.len()));
+    }
+
+    /// Stores point `p` under `id` with augmented values `a` and `b` and returns `true`; returns
+    /// `false` and changes nothing when `id` is already stored or is [`NONE`]. Ids index an
+    /// internal table, so keep them dense (the table uses entry indices). Coordinates should be
+    /// finite: a NaN coordinate makes the point unreachable by distance queries.
+    pub fn insert(&mut self, id: u32, p: [f64; D], a: f64, b: f64) -> bool {
         let slot = id as usize;
+        if id == NONE || self.loc.get(slot).is_some_and(|l| l.level != NONE) {
+            return false;
+        }
         if self.loc.len() <= slot {
             self.loc.resize(slot + 1, Loc { level: NONE, pos: 0 });
         }
-        debug_assert_eq!(self.loc[slot].level, NONE, "id {id} inserted twice");
         self.loc[slot] = Loc { level: IN_BUFFER, pos: self.buffer.len() as u32 };
         self.buffer.push(Item { p, id, a, b });
         self.len += 1;
         if self.buffer.len() < BUFFER {
-            return;
+            return true;
         }
         // Merge the buffer and the full levels below the first empty one into that level.
         let j = self.levels.iter().position(|l| l.items.is_empty()).unwrap_or(self.levels.len());
@@ -167,10 +196,11 @@ impl<const D: usize> KdForest<D> {
         for (pos, it) in level.items.iter().enumerate() {
             self.loc[it.id as usize] = Loc { level: j as u32, pos: pos as u32 };
         }
+        true
     }
 
     /// Changes the `b` value of point `id` (and the maxima above it). No-op for unknown ids.
-    pub(crate) fn set_b(&mut self, id: u32, b: f64) {
+    pub fn set_b(&mut self, id: u32, b: f64) {
         let Some(&Loc { level, pos }) = self.loc.get(id as usize) else { return };
         if level == NONE {
             return;
@@ -257,7 +287,7 @@ impl<const D: usize> KdForest<D> {
     /// `leaves_per_tree`, each tree's depth-first search (nearer child first) stops after that
     /// many leaves: the answer is then the nearest point seen, never farther than `start`, and
     /// the search costs O(leaves · log n) (the buffer is always scanned whole).
-    pub(crate) fn nearest(
+    pub fn nearest(
         &self,
         q: &[f64; D],
         start: (u32, f64),
@@ -293,7 +323,7 @@ impl<const D: usize> KdForest<D> {
 
     /// The `k` points nearest to `q` other than `skip`, ordered by (distance, id), into `out`
     /// as (distance, id).
-    pub(crate) fn k_nearest(&self, q: &[f64; D], k: usize, skip: u32, out: &mut Vec<(f64, u32)>) {
+    pub fn k_nearest(&self, q: &[f64; D], k: usize, skip: u32, out: &mut Vec<(f64, u32)>) {
         struct Knn<'q, 'o, const D: usize> {
             q: &'q [f64; D],
             k: usize,
@@ -324,7 +354,7 @@ impl<const D: usize> KdForest<D> {
 
     /// The `k` points with the least `a + w · distance(q)`, ordered by (that key, id), into
     /// `out` as (key, id, distance).
-    pub(crate) fn least_a_plus_distance<R: Ranked>(
+    pub fn least_a_plus_distance<R: Ranked>(
         &self,
         q: &[f64; D],
         w: f64,
@@ -367,7 +397,7 @@ impl<const D: usize> KdForest<D> {
 
     /// Every point whose distance to `q` is at most its own `b`, into `out` (cleared first;
     /// unordered).
-    pub(crate) fn within_own_b(&self, q: &[f64; D], out: &mut Vec<u32>) {
+    pub fn within_own_b(&self, q: &[f64; D], out: &mut Vec<u32>) {
         struct Reverse<'q, 'o, const D: usize> {
             q: &'q [f64; D],
             out: &'o mut Vec<u32>,
@@ -391,9 +421,12 @@ impl<const D: usize> KdForest<D> {
 }
 
 /// An element of a ranked answer list: (key, id) orders it; `dist` is the distance part.
-pub(crate) trait Ranked {
+pub trait Ranked {
+    /// The element for point `id` with `key` at distance `dist`.
     fn new(key: f64, id: u32, dist: f64) -> Self;
+    /// Its key.
     fn key(&self) -> f64;
+    /// Its point id.
     fn id(&self) -> u32;
 }
 
@@ -540,6 +573,16 @@ mod tests {
                 .collect();
             prop_assert_eq!(rev, want);
         }
+    }
+
+    #[test]
+    fn a_repeated_or_reserved_id_is_refused() {
+        let mut f = KdForest::<2>::default();
+        assert!(f.insert(3, [1.0, 1.0], 0.0, 0.0));
+        assert!(!f.insert(3, [5.0, 5.0], 0.0, 0.0));
+        assert!(!f.insert(NONE, [5.0, 5.0], 0.0, 0.0));
+        assert_eq!(f.len(), 1);
+        assert_eq!(f.nearest(&[5.0, 5.0], (NONE, f64::INFINITY), None).map(|x| x.0), Some(3));
     }
 
     #[test]

@@ -389,6 +389,16 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         })
     }
 
+    /// Reserves room for `additional` more iterations, so that they do not reallocate the
+    /// table's and the sensitivity medians' growing arrays (a clone has exactly the room it needs, and its
+    /// first iteration would otherwise copy the whole entry list).
+    pub fn reserve(&mut self, additional: usize) {
+        self.table.reserve(additional);
+        for m in &mut self.sensitivity {
+            m.reserve(additional);
+        }
+    }
+
     /// The table.
     pub fn table(&self) -> &Table<N, M> {
         &self.table
@@ -560,11 +570,46 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         Ok(())
     }
 
+    /// One GFI or Moore iteration for a goal the caller chose: goal choice is pluggable by
+    /// computing the goal outside (from the table, for instance) and calling this instead of
+    /// [`Learner::step`]. The configured [`GoalChoice`] is not consulted and draws nothing from
+    /// the random stream. A non-finite goal is `GfiError::NonFinite`; random fill-in has no
+    /// goal (`GfiError::InvalidConfig`). The goal is not stored: a caller that needs resumable
+    /// runs saves what its own rule needs.
+    pub fn step_towards<P: Plant<N, M>>(
+        &mut self,
+        plant: &mut P,
+        goal: [f64; N],
+    ) -> Result<StepReport<N, M>, GfiError> {
+        if let Some(index) = goal.iter().position(|v| !v.is_finite()) {
+            return Err(GfiError::NonFinite { what: "goal", index, value: goal[index] });
+        }
+        if let Method::Rfi(_) = self.config.method {
+            return Err(GfiError::InvalidConfig {
+                name: "method",
+                value: 0.0,
+                reason: "random fill-in takes no goal",
+            });
+        }
+        self.guided_step_for(plant, Some(goal))
+    }
+
     fn guided_step<P: Plant<N, M>>(&mut self, plant: &mut P) -> Result<StepReport<N, M>, GfiError> {
+        self.guided_step_for(plant, None)
+    }
+
+    fn guided_step_for<P: Plant<N, M>>(
+        &mut self,
+        plant: &mut P,
+        goal: Option<[f64; N]>,
+    ) -> Result<StepReport<N, M>, GfiError> {
         if self.table.successes() == 0 {
             return Err(GfiError::EmptyTable);
         }
-        let goal = self.config.goal.choose(&self.config.region, &self.table, &mut self.rng)?;
+        let goal = match goal {
+            Some(g) => g,
+            None => self.config.goal.choose(&self.config.region, &self.table, &mut self.rng)?,
+        };
         let penalty = self.config.penalty;
         let mut candidates = std::mem::take(&mut self.candidates);
         candidates.clear();

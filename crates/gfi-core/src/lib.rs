@@ -34,13 +34,17 @@
 //! # Ok::<(), gfi_core::GfiError>(())
 //! ```
 //!
+//! Neighbour and penalty queries go through [`index::KdForest`], a dynamic k-d index that
+//! answers independently of its shape and allocates nothing per query; in 12–18 action
+//! dimensions the nearest-action search is budgeted by default ([`ActionSearch`]).
+//!
 //! Every random draw comes from one seed through ChaCha8 streams ([`rng::stream`]); the same
 //! configuration gives the same bits. [`Learner::to_bytes`] / [`Learner::from_bytes`] save and
 //! restore the whole state, with a version and a checksum.
 
 mod error;
 mod goal;
-mod index;
+pub mod index;
 mod learner;
 mod persist;
 mod plant;

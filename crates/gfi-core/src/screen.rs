@@ -74,6 +74,13 @@ impl RunningMedian {
         self.insert(v);
     }
 
+    /// Reserves room for `additional` more values.
+    pub fn reserve(&mut self, additional: usize) {
+        self.values.reserve(additional);
+        self.low.reserve(additional);
+        self.high.reserve(additional);
+    }
+
     fn insert(&mut self, v: f64) {
         let b = v.to_bits();
         match self.low.peek() {

@@ -194,6 +194,14 @@ impl<const N: usize, const M: usize> Table<N, M> {
             .map(|(j, d)| (j as usize, d))
     }
 
+    /// Reserves room for `additional` more entries.
+    pub(crate) fn reserve(&mut self, additional: usize) {
+        self.entries.reserve(additional);
+        self.kdist.reserve(additional);
+        self.result_index.reserve(additional);
+        self.action_index.reserve(additional);
+    }
+
     /// Adds an entry, updates the indices and the goodness of every entry whose K-neighbourhood
     /// changed. Returns the index of the new entry.
     pub(crate) fn push(&mut self, entry: Entry<N, M>) -> usize {

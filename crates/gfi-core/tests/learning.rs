@@ -147,3 +147,63 @@ fn range_expansion_learns_short_goals_first() {
         }
     }
 }
+
+/// Goal choice is pluggable through `Learner::step_towards`: here a rule of our own (a
+/// golden-ratio sweep over the region, a low-discrepancy sequence) drives GFI on the 1-d linear
+/// plant. It must still never beat the closed-form optimum, beat random fill-in
+/// at equal trials, and be deterministic; bad goals give typed errors.
+#[test]
+fn a_user_supplied_goal_rule_drives_the_learner() {
+    let plant = Linear::<1, 12>::new(100.0, 6.0);
+    let region = Region::new(vec![0.0], vec![2500.0]);
+    let grid = query::grid(&region, [101]).unwrap();
+    let opt = mean(&grid.iter().map(|g| plant.optimal_effort(g)).collect::<Vec<_>>());
+    let mut seed = [0.0; 12];
+    seed[0] = 1.0;
+    let penalty = Penalty::default();
+    let drive = |stream: u64| {
+        let mut p = plant.clone();
+        let mut cfg = LearnerConfig::new(Method::Gfi(GfiConfig::default()), region.clone(), 7);
+        cfg.stream_index = stream;
+        let mut l = Learner::<1, 12>::new(cfg, p.bounds()).unwrap();
+        l.seed(&mut p, &[seed]).unwrap();
+        let golden = 0.5 * (5f64.sqrt() - 1.0);
+        for k in 1..400 {
+            let goal = [2500.0 * (k as f64 * golden).fract()];
+            let report = l.step_towards(&mut p, goal).unwrap();
+            assert_eq!(report.goal, Some(goal));
+        }
+        l
+    };
+    let (a, b) = (drive(0), drive(0));
+    assert_eq!(a.to_bytes().unwrap(), b.to_bytes().unwrap(), "same seed, same goals, same bits");
+    let custom: Vec<f64> = [a, drive(1)]
+        .iter()
+        .map(|l| query::performance(l.table(), &grid, &penalty).unwrap().penalty)
+        .collect();
+    let rfi = Method::Rfi(RfiConfig { sampling: plant.bounds() });
+    let random: Vec<f64> =
+        (0..2).map(|s| run(&plant, &rfi, &region, &[seed], s, 400, &grid)).collect();
+    for v in &custom {
+        assert!(*v >= opt, "{v} below the optimum {opt}");
+    }
+    assert!(mean(&custom) < mean(&random), "custom rule {custom:?} vs RFI {random:?}");
+
+    // Typed errors: a NaN goal, random fill-in (which has no goal), an empty table.
+    let mut p = plant.clone();
+    let cfg = LearnerConfig::new(Method::Gfi(GfiConfig::default()), region.clone(), 1);
+    let mut l = Learner::<1, 12>::new(cfg, p.bounds()).unwrap();
+    assert!(matches!(l.step_towards(&mut p, [10.0]), Err(gfi_core::GfiError::EmptyTable)));
+    l.seed(&mut p, &[seed]).unwrap();
+    assert!(matches!(
+        l.step_towards(&mut p, [f64::NAN]),
+        Err(gfi_core::GfiError::NonFinite { what: "goal", index: 0, .. })
+    ));
+    let cfg = LearnerConfig::new(rfi, region.clone(), 1);
+    let mut r = Learner::<1, 12>::new(cfg, p.bounds()).unwrap();
+    r.seed(&mut p, &[seed]).unwrap();
+    assert!(matches!(
+        r.step_towards(&mut p, [10.0]),
+        Err(gfi_core::GfiError::InvalidConfig { name: "method", .. })
+    ));
+}
