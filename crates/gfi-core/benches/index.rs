@@ -9,7 +9,7 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use gfi_core::index::{KdForest, NONE};
+use gfi_core::index::{KdForest, NONE, SearchScratch};
 use gfi_core::rng::{stream, uniform};
 use rstar::{Point, RTree};
 
@@ -69,12 +69,13 @@ fn nearest_12d(c: &mut Criterion) {
     let f = forest(&pts);
     let t = rtree(&pts);
     let mut g = c.benchmark_group("nearest_12d_100k");
-    for (name, budget) in [("kdforest_exact", None), ("kdforest_budget_32", Some(32))] {
+    for (name, budget) in [("kdforest_exact", None), ("kdforest_budget_64", Some(64))] {
         g.bench_with_input(BenchmarkId::from_parameter(name), &budget, |b, &budget| {
             let mut i = 0;
+            let mut scratch = SearchScratch::default();
             b.iter(|| {
                 i = (i + 1) % queries.len();
-                f.nearest(&queries[i], (NONE, f64::INFINITY), budget)
+                f.nearest(&queries[i], (NONE, f64::INFINITY), budget, &mut scratch)
             })
         });
     }

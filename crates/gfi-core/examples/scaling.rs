@@ -4,7 +4,7 @@
 //! 10^5). A quick look at the scaling beside `cargo bench -p gfi-core`:
 //!
 //! ```text
-//! cargo run --release -p gfi-core --example scaling -- [max size] [steps per size] [exact | leaves per tree] [random]
+//! cargo run --release -p gfi-core --example scaling -- [max size] [steps per size] [exact | default | leaves] [random]
 //! ```
 #![allow(clippy::print_stdout)]
 
@@ -87,7 +87,7 @@ fn main() {
         Some("exact") => ActionSearch::Exact,
         Some("default") => ActionSearch::default(),
         Some(leaves) => ActionSearch::Budgeted {
-            leaves_per_tree: leaves.parse().expect("leaves per tree: a number or `exact`"),
+            leaves: leaves.parse().expect("leaves: a number, `default` or `exact`"),
         },
     };
     let grow = args.get(4).map(String::as_str) != Some("random");

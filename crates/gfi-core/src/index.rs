@@ -98,23 +98,19 @@ trait Visitor<const D: usize> {
     fn node_bound(&self, node: &Node<D>) -> f64;
     fn limit(&self) -> f64;
     fn visit(&mut self, item: &Item<D>);
-    /// Leaves a query may visit per tree (budgeted searches); unlimited by default.
-    fn leaf_budget(&self) -> usize {
-        usize::MAX
-    }
 }
 
 /// A dynamic point index in R^D with augmented values (see the module documentation).
 ///
 /// ```
-/// use gfi_core::index::KdForest;
+/// use gfi_core::index::{KdForest, SearchScratch};
 /// let mut f = KdForest::<2>::default();
 /// for i in 0..1000u32 {
 ///     let x = f64::from(i);
 ///     f.insert(i, [x.sin(), x.cos()], x, 0.0);
 /// }
 /// // The exact nearest point to the origin's right, searched from scratch.
-/// let (id, d) = f.nearest(&[1.0, 0.0], (u32::MAX, f64::INFINITY), None).unwrap();
+/// let (id, d) = f.nearest(&[1.0, 0.0], (u32::MAX, f64::INFINITY), None, &mut SearchScratch::default()).unwrap();
 /// assert!(d < 0.01 && id < 1000);
 /// ```
 #[derive(Debug, Clone)]
@@ -247,8 +243,7 @@ impl<const D: usize> KdForest<D> {
             let mut stack = [(0u32, 0.0f64); MAX_DEPTH + 2];
             stack[0] = (0, v.node_bound(&level.nodes[0]));
             let mut top = 1;
-            let mut leaves_left = v.leaf_budget();
-            while top > 0 && leaves_left > 0 {
+            while top > 0 {
                 top -= 1;
                 let (node, bound) = stack[top];
                 if bound > v.limit() {
@@ -256,7 +251,6 @@ impl<const D: usize> KdForest<D> {
                 }
                 let nd = &level.nodes[node as usize];
                 if nd.left == NONE {
-                    leaves_left -= 1;
                     for it in &level.items[nd.start as usize..nd.end as usize] {
                         v.visit(it);
                     }
@@ -283,25 +277,34 @@ impl<const D: usize> KdForest<D> {
 
     /// The point nearest to `q` as (id, distance), the lower id among equally near points.
     /// `start` is a known (id, distance) pair (for example an entry a query point was made
-    /// from), or `(u32::MAX, +∞)`: only points no farther than it are searched. With
-    /// `leaves_per_tree`, each tree's depth-first search (nearer child first) stops after that
-    /// many leaves: the answer is then the nearest point seen, never farther than `start`, and
-    /// the search costs O(leaves · log n) (the buffer is always scanned whole).
+    /// from), or `(NONE, +∞)`: only points no farther than it are searched.
+    ///
+    /// With `leaves: Some(b)` the search is best-first over all trees at once (the node of
+    /// least distance bound next, from the heap in `scratch`) and stops after `b` leaves: the
+    /// answer is then the nearest point seen, never farther than `start`, at a cost of
+    /// O(b · leaf size + log² n) whatever the table size. It is the exact answer whenever the
+    /// search ends before the budget, in particular whenever the trees hold at most `b` leaves
+    /// together (fewer than 64 · (⌊b/2⌋ + 1) points). The buffer is always scanned.
     pub fn nearest(
         &self,
         q: &[f64; D],
         start: (u32, f64),
-        leaves_per_tree: Option<usize>,
+        leaves: Option<usize>,
+        scratch: &mut SearchScratch,
     ) -> Option<(u32, f64)> {
+        let best = match leaves {
+            None => self.nearest_exact(q, start),
+            Some(b) => self.nearest_best_first(q, start, b.max(1), scratch),
+        };
+        (best.0 != NONE).then_some(best)
+    }
+
+    fn nearest_exact(&self, q: &[f64; D], start: (u32, f64)) -> (u32, f64) {
         struct Nearest<'q, const D: usize> {
             q: &'q [f64; D],
             best: (u32, f64),
-            budget: usize,
         }
         impl<const D: usize> Visitor<D> for Nearest<'_, D> {
-            fn leaf_budget(&self) -> usize {
-                self.budget
-            }
             fn node_bound(&self, n: &Node<D>) -> f64 {
                 box_dist2(self.q, &n.lo, &n.hi).sqrt()
             }
@@ -309,16 +312,60 @@ impl<const D: usize> KdForest<D> {
                 self.best.1
             }
             fn visit(&mut self, it: &Item<D>) {
-                let d = dist2(&it.p, self.q).sqrt();
-                if d.total_cmp(&self.best.1).then(it.id.cmp(&self.best.0)).is_lt() {
-                    self.best = (it.id, d);
+                consider(self.q, it, &mut self.best);
+            }
+        }
+        let mut v = Nearest { q, best: start };
+        self.walk(&mut v);
+        v.best
+    }
+
+    fn nearest_best_first(
+        &self,
+        q: &[f64; D],
+        start: (u32, f64),
+        budget: usize,
+        heap: &mut SearchScratch,
+    ) -> (u32, f64) {
+        let mut best = start;
+        for it in &self.buffer {
+            consider(q, it, &mut best);
+        }
+        heap.items.clear();
+        for (l, level) in self.levels.iter().enumerate() {
+            if let Some(root) = level.nodes.first() {
+                let bound = box_dist2(q, &root.lo, &root.hi).sqrt();
+                if bound <= best.1 {
+                    heap.push((bound, l as u32, 0));
                 }
             }
         }
-        let budget = leaves_per_tree.unwrap_or(usize::MAX).max(1);
-        let mut v = Nearest { q, best: start, budget };
-        self.walk(&mut v);
-        (v.best.0 != NONE).then_some(v.best)
+        let mut leaves_left = budget;
+        while let Some((bound, l, node)) = heap.pop() {
+            if bound > best.1 {
+                break; // every node left is farther: the answer is exact
+            }
+            let level = &self.levels[l as usize];
+            let nd = &level.nodes[node as usize];
+            if nd.left == NONE {
+                for it in &level.items[nd.start as usize..nd.end as usize] {
+                    consider(q, it, &mut best);
+                }
+                leaves_left -= 1;
+                if leaves_left == 0 {
+                    break;
+                }
+                continue;
+            }
+            for child in [nd.left, nd.right] {
+                let c = &level.nodes[child as usize];
+                let b = box_dist2(q, &c.lo, &c.hi).sqrt();
+                if b <= best.1 {
+                    heap.push((b, l, child));
+                }
+            }
+        }
+        best
     }
 
     /// The `k` points nearest to `q` other than `skip`, ordered by (distance, id), into `out`
@@ -442,6 +489,68 @@ impl Ranked for (f64, u32, f64) {
     }
 }
 
+/// Replaces `best` by `it` when it is nearer to `q`, or as near with a lower id.
+#[inline]
+fn consider<const D: usize>(q: &[f64; D], it: &Item<D>, best: &mut (u32, f64)) {
+    let d = dist2(&it.p, q).sqrt();
+    if d.total_cmp(&best.1).then(it.id.cmp(&best.0)).is_lt() {
+        *best = (it.id, d);
+    }
+}
+
+/// The reusable heap of the budgeted nearest-neighbour search: a binary min-heap of
+/// (bound, tree, node) ordered by the total order of the three, so that the visiting order is
+/// deterministic. Keep one per thread of queries; once grown it is reused without allocating.
+#[derive(Debug, Clone, Default)]
+pub struct SearchScratch {
+    items: Vec<(f64, u32, u32)>,
+}
+
+impl SearchScratch {
+    fn less(a: &(f64, u32, u32), b: &(f64, u32, u32)) -> bool {
+        a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)).is_lt()
+    }
+
+    fn push(&mut self, x: (f64, u32, u32)) {
+        let mut i = self.items.len();
+        self.items.push(x);
+        while i > 0 {
+            let parent = (i - 1) / 2;
+            if !Self::less(&self.items[i], &self.items[parent]) {
+                break;
+            }
+            self.items.swap(i, parent);
+            i = parent;
+        }
+    }
+
+    fn pop(&mut self) -> Option<(f64, u32, u32)> {
+        let last = self.items.pop()?;
+        if self.items.is_empty() {
+            return Some(last);
+        }
+        let top = std::mem::replace(&mut self.items[0], last);
+        let len = self.items.len();
+        let mut i = 0;
+        loop {
+            let (l, r) = (2 * i + 1, 2 * i + 2);
+            let mut m = i;
+            if l < len && Self::less(&self.items[l], &self.items[m]) {
+                m = l;
+            }
+            if r < len && Self::less(&self.items[r], &self.items[m]) {
+                m = r;
+            }
+            if m == i {
+                break;
+            }
+            self.items.swap(i, m);
+            i = m;
+        }
+        Some(top)
+    }
+}
+
 /// Inserts `x` into the list `out`, kept sorted by (distance, id) and at most `k` long.
 fn insert_bounded(out: &mut Vec<(f64, u32)>, k: usize, x: (f64, u32)) {
     let cmp = |s: &(f64, u32)| s.0.total_cmp(&x.0).then(s.1.cmp(&x.1));
@@ -543,11 +652,22 @@ mod tests {
             }
             prop_assert_eq!(f.len(), pts.len());
             let by_dist = brute_sorted(&pts, |p, _, _| dist2(p, &q).sqrt());
-            let nearest = f.nearest(&q, (NONE, f64::INFINITY), None).unwrap();
+            let nearest = f.nearest(&q, (NONE, f64::INFINITY), None, &mut SearchScratch::default()).unwrap();
             prop_assert_eq!(nearest, (by_dist[0].1, by_dist[0].0));
             // Started from a known point: the same answer.
             let s = by_dist[by_dist.len() / 2];
-            prop_assert_eq!(f.nearest(&q, (s.1, s.0), None).unwrap(), nearest);
+            prop_assert_eq!(f.nearest(&q, (s.1, s.0), None, &mut SearchScratch::default()).unwrap(), nearest);
+            // Best-first with a budget: exact when the trees hold at most that many leaves,
+            // otherwise between the exact answer and the start.
+            let levels_leaves = 2 * (pts.len() / 64);
+            for budget in [1, 3, 20] {
+                let (j, d) = f.nearest(&q, (s.1, s.0), Some(budget), &mut SearchScratch::default()).unwrap();
+                prop_assert_eq!(d.to_bits(), dist2(&pts[j as usize].0, &q).sqrt().to_bits());
+                prop_assert!(d >= nearest.1 && d <= s.0);
+                if levels_leaves <= budget {
+                    prop_assert_eq!((j, d), nearest);
+                }
+            }
 
             let skip = by_dist[0].1;
             let mut out = Vec::new();
@@ -582,13 +702,20 @@ mod tests {
         assert!(!f.insert(3, [5.0, 5.0], 0.0, 0.0));
         assert!(!f.insert(NONE, [5.0, 5.0], 0.0, 0.0));
         assert_eq!(f.len(), 1);
-        assert_eq!(f.nearest(&[5.0, 5.0], (NONE, f64::INFINITY), None).map(|x| x.0), Some(3));
+        assert_eq!(
+            f.nearest(&[5.0, 5.0], (NONE, f64::INFINITY), None, &mut SearchScratch::default())
+                .map(|x| x.0),
+            Some(3)
+        );
     }
 
     #[test]
     fn empty_forest_answers_nothing() {
         let f = KdForest::<2>::default();
-        assert_eq!(f.nearest(&[0.0, 0.0], (NONE, f64::INFINITY), None), None);
+        assert_eq!(
+            f.nearest(&[0.0, 0.0], (NONE, f64::INFINITY), None, &mut SearchScratch::default()),
+            None
+        );
         let mut out = Vec::new();
         f.k_nearest(&[0.0, 0.0], 3, NONE, &mut out);
         assert!(out.is_empty());
@@ -602,9 +729,22 @@ mod tests {
             f.insert(i, [6.0, -6.0, 6.0, 6.0], 1.0, 0.0);
         }
         f.insert(5000, [6.0, -6.0, 6.0, 5.0], 0.0, 0.0);
-        assert_eq!(f.nearest(&[6.0, -6.0, 6.0, 6.0], (NONE, f64::INFINITY), None), Some((0, 0.0)));
         assert_eq!(
-            f.nearest(&[6.0, -6.0, 6.0, 4.0], (NONE, f64::INFINITY), None),
+            f.nearest(
+                &[6.0, -6.0, 6.0, 6.0],
+                (NONE, f64::INFINITY),
+                None,
+                &mut SearchScratch::default()
+            ),
+            Some((0, 0.0))
+        );
+        assert_eq!(
+            f.nearest(
+                &[6.0, -6.0, 6.0, 4.0],
+                (NONE, f64::INFINITY),
+                None,
+                &mut SearchScratch::default()
+            ),
             Some((5000, 1.0))
         );
         let mut out: Vec<(f64, u32, f64)> = Vec::new();

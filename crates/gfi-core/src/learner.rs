@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::GfiError;
 use crate::goal::{GoalChoice, Region};
+use crate::index::SearchScratch;
 use crate::plant::{ActionBounds, Outcome, Plant};
 use crate::query::{Penalty, Scored, affine_weights, best_entries};
 use crate::rng::{GfiRng, standard_normal, stream, uniform, weighted_index};
@@ -223,9 +224,9 @@ impl LearnerConfig {
                     reason: "must be >= 0",
                 });
             }
-            if let ActionSearch::Budgeted { leaves_per_tree: 0 } = s.action_search {
+            if let ActionSearch::Budgeted { leaves: 0 } = s.action_search {
                 return Err(GfiError::InvalidConfig {
-                    name: "leaves_per_tree",
+                    name: "leaves",
                     value: 0.0,
                     reason: "must be >= 1",
                 });
@@ -354,6 +355,7 @@ pub struct Learner<const N: usize, const M: usize> {
     sens_scratch: Vec<f64>,
     /// The nearest stored action of each candidate, found by the screen.
     candidate_nearest: Vec<Option<(usize, f64)>>,
+    search_scratch: SearchScratch,
 }
 
 impl<const N: usize, const M: usize> Learner<N, M> {
@@ -386,6 +388,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             lambda: vec![0.0; N + 1],
             sens_scratch: Vec::with_capacity(N + 1),
             candidate_nearest: Vec::new(),
+            search_scratch: SearchScratch::default(),
         })
     }
 
@@ -492,12 +495,10 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         };
         if let Some(o) = &outcome {
             // Sensitivities against the nearest stored action, before this entry is added.
+            let search = self.screen().map(|s| s.action_search).unwrap_or_default();
             let nearest = match nearest {
                 Some(known) => known,
-                None => self.table.nearest_action(
-                    &action,
-                    self.screen().map(|s| s.action_search).unwrap_or_default(),
-                ),
+                None => self.table.nearest_action(&action, search, &mut self.search_scratch),
             };
             if let Some((j, d)) = nearest
                 && d > 0.0
@@ -663,9 +664,10 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         let mut fallback: Option<(usize, f64)> = None; // lowest predicted effort
         let mut nearest = std::mem::take(&mut self.candidate_nearest);
         nearest.clear();
+        let mut scratch = std::mem::take(&mut self.search_scratch);
         for (ci, (a, _, hint)) in candidates.iter().enumerate() {
             let (log_p, pred_pen, pred_eff, nn) =
-                self.score(plant, a, *hint, &goal, &screen, &sens, &penalty);
+                self.score(plant, a, *hint, &goal, &screen, &sens, &penalty, &mut scratch);
             nearest.push(nn);
             if fallback.is_none_or(|(_, e)| pred_eff < e) {
                 fallback = Some((ci, pred_eff));
@@ -681,6 +683,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                 best = Some((ci, log_p, pred_pen));
             }
         }
+        self.search_scratch = scratch;
         let count = candidates.len();
         let (chosen, log_p) = match (best, fallback) {
             (Some((ci, lp, _)), _) => (ci, lp),
@@ -792,11 +795,12 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         screen: &ScreenConfig,
         sens: &[f64],
         penalty: &Penalty,
+        scratch: &mut SearchScratch,
     ) -> (f64, f64, f64, Option<(usize, f64)>) {
         let nearest = if hint == usize::MAX {
-            self.table.nearest_action(a, screen.action_search)
+            self.table.nearest_action(a, screen.action_search, scratch)
         } else {
-            self.table.nearest_action_near(a, hint, screen.action_search)
+            self.table.nearest_action_near(a, hint, screen.action_search, scratch)
         };
         let Some((nn, d)) = nearest else {
             return (f64::NEG_INFINITY, f64::INFINITY, f64::INFINITY, None);

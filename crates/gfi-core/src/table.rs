@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::index::KdForest;
+use crate::index::{KdForest, SearchScratch};
 
 /// How the nearest stored action is searched (for the probability-of-success screen and the
 /// sensitivity estimates).
@@ -13,20 +13,20 @@ pub enum ActionSearch {
     /// The exact nearest entry (the lower index among equally near ones). In 12–18 dimensions
     /// its cost grows with the table faster than logarithmically.
     Exact,
-    /// A depth-first search (nearer child first) that visits at most `leaves_per_tree` leaves
-    /// of each of the index's O(log n) trees: O(log n) per query. The entry found is never
-    /// farther than the candidate's parent entry, and equals the exact answer while every tree
-    /// has at most that many leaves: on tables of up to 64 · leaves_per_tree − 1 entries (2047
-    /// at the default, so every Table 2 run is exact).
+    /// A best-first search over all of the index's trees at once that stops after `leaves`
+    /// leaves of 32 entries: its cost no longer grows with the table (beyond the O(log² n)
+    /// descent). The entry found is never farther than the candidate's parent entry, and it is
+    /// the exact answer whenever the search ends before the budget — always on tables of fewer
+    /// than 64 · (⌊leaves/2⌋ + 1) entries (1088 at the default, so every Table 2 run is exact).
     Budgeted {
-        /// Leaves of 32 entries per tree (≥ 1; default 32).
-        leaves_per_tree: usize,
+        /// Leaves to visit (≥ 1; default 32).
+        leaves: usize,
     },
 }
 
 impl Default for ActionSearch {
     fn default() -> Self {
-        ActionSearch::Budgeted { leaves_per_tree: 32 }
+        ActionSearch::Budgeted { leaves: 32 }
     }
 }
 
@@ -34,7 +34,7 @@ impl ActionSearch {
     fn leaves(self) -> Option<usize> {
         match self {
             ActionSearch::Exact => None,
-            ActionSearch::Budgeted { leaves_per_tree } => Some(leaves_per_tree),
+            ActionSearch::Budgeted { leaves } => Some(leaves),
         }
     }
 }
@@ -169,9 +169,10 @@ impl<const N: usize, const M: usize> Table<N, M> {
         &self,
         a: &[f64; M],
         search: ActionSearch,
+        scratch: &mut SearchScratch,
     ) -> Option<(usize, f64)> {
         self.action_index
-            .nearest(&self.scaled(a), (u32::MAX, f64::INFINITY), search.leaves())
+            .nearest(&self.scaled(a), (u32::MAX, f64::INFINITY), search.leaves(), scratch)
             .map(|(j, d)| (j as usize, d))
     }
 
@@ -183,14 +184,15 @@ impl<const N: usize, const M: usize> Table<N, M> {
         a: &[f64; M],
         hint: usize,
         search: ActionSearch,
+        scratch: &mut SearchScratch,
     ) -> Option<(usize, f64)> {
         let q = self.scaled(a);
         let Some(h) = self.entries.get(hint).filter(|e| e.result.is_some()) else {
-            return self.nearest_action(a, search);
+            return self.nearest_action(a, search, scratch);
         };
         let r = dist(&self.scaled(&h.action), &q);
         self.action_index
-            .nearest(&q, (hint as u32, r), search.leaves())
+            .nearest(&q, (hint as u32, r), search.leaves(), scratch)
             .map(|(j, d)| (j as usize, d))
     }
 
@@ -298,7 +300,7 @@ impl<const N: usize, const M: usize> Table<N, M> {
     /// index among equally near entries).
     pub(crate) fn nearest_result(&self, goal: &[f64; N]) -> Option<(usize, f64)> {
         self.result_index
-            .nearest(goal, (u32::MAX, f64::INFINITY), None)
+            .nearest(goal, (u32::MAX, f64::INFINITY), None, &mut SearchScratch::default())
             .map(|(j, d)| (j as usize, d))
     }
 
@@ -363,11 +365,16 @@ mod tests {
                 .map(|(j, e)| (dist(&t.scaled(&e.action), &q), j))
                 .min_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)))
                 .map(|(d, j)| (j, d));
-            let (j, d) = t.nearest_action_near(&a, hint, ActionSearch::Exact).unwrap();
+            let (j, d) = t
+                .nearest_action_near(&a, hint, ActionSearch::Exact, &mut SearchScratch::default())
+                .unwrap();
             let (bj, bd) = brute.unwrap();
             assert_eq!(d.to_bits(), bd.to_bits());
             assert_eq!(j, bj);
-            assert_eq!(t.nearest_action(&a, ActionSearch::Exact), Some((bj, bd)));
+            assert_eq!(
+                t.nearest_action(&a, ActionSearch::Exact, &mut SearchScratch::default()),
+                Some((bj, bd))
+            );
         }
     }
 }
@@ -409,29 +416,36 @@ mod budget_tests {
             .collect()
     }
 
-    /// Up to 64 · leaves_per_tree − 1 entries every tree is searched whole: the budgeted
-    /// search is the exact one.
+    /// Below 64 · (⌊leaves/2⌋ + 1) entries the budget covers every leaf: the budgeted search
+    /// is the exact one.
     #[test]
     fn budgeted_search_is_exact_on_small_tables() {
-        let t = clustered(2047);
-        let search = ActionSearch::Budgeted { leaves_per_tree: 32 };
+        let t = clustered(1087);
+        let search = ActionSearch::default();
+        let mut sc = SearchScratch::default();
         for (q, hint) in queries(&t, 300) {
             assert_eq!(
-                t.nearest_action_near(&q, hint, search),
-                t.nearest_action_near(&q, hint, ActionSearch::Exact)
+                t.nearest_action_near(&q, hint, search, &mut sc),
+                t.nearest_action_near(&q, hint, ActionSearch::Exact, &mut sc)
             );
-            assert_eq!(t.nearest_action(&q, search), t.nearest_action(&q, ActionSearch::Exact));
+            assert_eq!(
+                t.nearest_action(&q, search, &mut sc),
+                t.nearest_action(&q, ActionSearch::Exact, &mut sc)
+            );
         }
     }
 
     /// On a larger table the budgeted answer is never nearer than the exact one nor farther
     /// than the hint, and it is the exact one for most queries: measured 2026-12-14 at 20 000
-    /// entries and 32 leaves per tree, 99.5 % of local-modification queries (mean distance
-    /// ratio 1.001) and 77 % of queries from a far hint (ratio 1.027).
+    /// entries and the default 32 leaves, 100 % of local-modification queries and 94.25 % of
+    /// queries from a far hint (mean distance ratio 1.0042); 16 leaves: 99 % and 77 %, 64
+    /// leaves: 100 % and 98.25 %. (A first version, depth-first with 32 leaves in each tree,
+    /// had 99.5 % and 77 % at the cost of the best-first 32.)
     #[test]
     fn budgeted_search_bounds_and_recall() {
         let t = clustered(20_000);
         let search = ActionSearch::default();
+        let mut sc = SearchScratch::default();
         let local = queries(&t, 400);
         let mut rng = stream(8, "budget-test", 2);
         let far: Vec<([f64; 12], usize)> = (0..400)
@@ -441,8 +455,9 @@ mod budget_tests {
         for qs in [&local, &far] {
             let (mut same, mut ratio) = (0, 0.0);
             for (q, hint) in qs.iter() {
-                let (bj, bd) = t.nearest_action_near(q, *hint, search).unwrap();
-                let (ej, ed) = t.nearest_action_near(q, *hint, ActionSearch::Exact).unwrap();
+                let (bj, bd) = t.nearest_action_near(q, *hint, search, &mut sc).unwrap();
+                let (ej, ed) =
+                    t.nearest_action_near(q, *hint, ActionSearch::Exact, &mut sc).unwrap();
                 let hd = dist(&t.scaled(&t.entries()[*hint].action), &t.scaled(q));
                 assert!(bd >= ed && bd <= hd, "budgeted {bd}, exact {ed}, hint {hd}");
                 let bq = dist(&t.scaled(&t.entries()[bj].action), &t.scaled(q));
@@ -452,7 +467,7 @@ mod budget_tests {
             }
             measured.push((same as f64 / qs.len() as f64, ratio / qs.len() as f64));
         }
-        assert!(measured[0].0 >= 0.97 && measured[0].1 <= 1.01, "{measured:?}");
-        assert!(measured[1].0 >= 0.7 && measured[1].1 <= 1.05, "{measured:?}");
+        assert!(measured[0].0 >= 0.99 && measured[0].1 <= 1.001, "{measured:?}");
+        assert!(measured[1].0 >= 0.9 && measured[1].1 <= 1.01, "{measured:?}");
     }
 }
