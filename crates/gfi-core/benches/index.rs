@@ -69,7 +69,7 @@ fn nearest_12d(c: &mut Criterion) {
     let f = forest(&pts);
     let t = rtree(&pts);
     let mut g = c.benchmark_group("nearest_12d_100k");
-    for (name, budget) in [("kdforest_exact", None), ("kdforest_budget_64", Some(64))] {
+    for (name, budget) in [("kdforest_exact", None), ("kdforest_budget_32", Some(32))] {
         g.bench_with_input(BenchmarkId::from_parameter(name), &budget, |b, &budget| {
             let mut i = 0;
             let mut scratch = SearchScratch::default();

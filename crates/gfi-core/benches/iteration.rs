@@ -3,9 +3,9 @@
 //! with its performance evaluation. Run with `cargo bench -p gfi-core`.
 
 use std::hint::black_box;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
-use criterion::{BatchSize, BenchmarkId, Criterion, criterion_group, criterion_main};
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use gfi_core::rng::{stream, uniform};
 use gfi_core::{
     ActionBounds, GfiConfig, Learner, LearnerConfig, Method, Outcome, Penalty, Plant, PlantFailure,
@@ -34,9 +34,10 @@ fn random_actions<const M: usize>(count: usize, rng: &mut gfi_core::rng::GfiRng)
     (0..count).map(|_| std::array::from_fn(|_| uniform(rng, 0.0, 3.0))).collect()
 }
 
-/// One GFI iteration on a table of (about) `size` entries: the learner is cloned every 16
-/// iterations (outside the timing), so the table grows by at most 16 during a measurement. The
-/// clone reserves room for those 16, or its first push would copy the whole entry list.
+/// One GFI iteration on a table of (about) `size` entries. The learner is cloned every 32 timed
+/// iterations, outside the timing, so the table grows by at most 33 during a measurement; the
+/// clone reserves room for them (or its first push would copy the whole entry list) and runs
+/// one untimed iteration first, so that the timed ones do not pay for the clone's cold caches.
 fn sizes<const N: usize, const M: usize>(c: &mut Criterion, name: &str, region: Region) {
     let mut plant = Cheap::<N, M>;
     let cfg = LearnerConfig::new(Method::Gfi(GfiConfig::default()), region, 1);
@@ -48,15 +49,24 @@ fn sizes<const N: usize, const M: usize>(c: &mut Criterion, name: &str, region: 
         l.seed(&mut plant, &random_actions::<M>(size - filled, &mut rng)).unwrap();
         filled = size;
         g.bench_with_input(BenchmarkId::from_parameter(size), &size, |b, _| {
-            b.iter_batched_ref(
-                || {
+            b.iter_custom(|iters| {
+                let mut total = Duration::ZERO;
+                let mut done = 0;
+                while done < iters {
                     let mut fresh = l.clone();
-                    fresh.reserve(16);
-                    (fresh, Cheap::<N, M>)
-                },
-                |(learner, p)| learner.step(p).unwrap(),
-                BatchSize::NumIterations(16),
-            )
+                    fresh.reserve(33);
+                    let mut p = Cheap::<N, M>;
+                    fresh.step(&mut p).unwrap();
+                    let chunk = (iters - done).min(32);
+                    let start = Instant::now();
+                    for _ in 0..chunk {
+                        black_box(fresh.step(&mut p).unwrap());
+                    }
+                    total += start.elapsed();
+                    done += chunk;
+                }
+                total
+            })
         });
     }
     g.finish();
