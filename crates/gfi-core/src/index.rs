@@ -279,8 +279,9 @@ impl<const D: usize> KdForest<D> {
     /// `start` is a known (id, distance) pair (for example an entry a query point was made
     /// from), or `(NONE, +∞)`: only points no farther than it are searched.
     ///
-    /// With `leaves: Some(b)` the search is best-first over all trees at once (the node of
-    /// least distance bound next, from the heap in `scratch`) and stops after `b` leaves: the
+    /// With `leaves: Some(b)` the search is best-first over all trees at once (the queued node
+    /// of least distance bound next, from the heap in `scratch`, descending from it to a leaf
+    /// along nearer children and queueing the farther ones) and stops after `b` leaves: the
     /// answer is then the nearest point seen, never farther than `start`, at a cost of
     /// O(b · leaf size + log² n) whatever the table size. It is the exact answer whenever the
     /// search ends before the budget, in particular whenever the trees hold at most `b` leaves
@@ -341,28 +342,40 @@ impl<const D: usize> KdForest<D> {
             }
         }
         let mut leaves_left = budget;
-        while let Some((bound, l, node)) = heap.pop() {
+        while let Some((bound, l, mut node)) = heap.pop() {
             if bound > best.1 {
                 break; // every node left is farther: the answer is exact
             }
+            // Descend to a leaf along the nearer children, queueing the farther ones (the
+            // priority search of Arya and Mount, and of FLANN).
             let level = &self.levels[l as usize];
-            let nd = &level.nodes[node as usize];
-            if nd.left == NONE {
-                for it in &level.items[nd.start as usize..nd.end as usize] {
-                    consider(q, it, &mut best);
-                }
-                leaves_left -= 1;
-                if leaves_left == 0 {
+            loop {
+                let nd = &level.nodes[node as usize];
+                if nd.left == NONE {
+                    for it in &level.items[nd.start as usize..nd.end as usize] {
+                        consider(q, it, &mut best);
+                    }
+                    leaves_left -= 1;
                     break;
                 }
-                continue;
-            }
-            for child in [nd.left, nd.right] {
-                let c = &level.nodes[child as usize];
-                let b = box_dist2(q, &c.lo, &c.hi).sqrt();
-                if b <= best.1 {
-                    heap.push((b, l, child));
+                let (a, b) = (&level.nodes[nd.left as usize], &level.nodes[nd.right as usize]);
+                let ba = box_dist2(q, &a.lo, &a.hi).sqrt();
+                let bb = box_dist2(q, &b.lo, &b.hi).sqrt();
+                let ((near, bn), (far, bf)) = if ba <= bb {
+                    ((nd.left, ba), (nd.right, bb))
+                } else {
+                    ((nd.right, bb), (nd.left, ba))
+                };
+                if bf <= best.1 {
+                    heap.push((bf, l, far));
                 }
+                if bn > best.1 {
+                    break;
+                }
+                node = near;
+            }
+            if leaves_left == 0 {
+                break;
             }
         }
         best

@@ -437,10 +437,10 @@ mod budget_tests {
 
     /// On a larger table the budgeted answer is never nearer than the exact one nor farther
     /// than the hint, and it is the exact one for most queries: measured 2026-12-14 at 20 000
-    /// entries and the default 32 leaves, 100 % of local-modification queries and 94.25 % of
-    /// queries from a far hint (mean distance ratio 1.0042); 16 leaves: 99 % and 77 %, 64
-    /// leaves: 100 % and 98.25 %. (A first version, depth-first with 32 leaves in each tree,
-    /// had 99.5 % and 77 % at the cost of the best-first 32.)
+    /// entries and the default 32 leaves, 99.75 % of local-modification queries and 93.25 % of
+    /// queries from a far hint (mean distance ratio 1.0052); 16 leaves: 98.5 % and 78 %, 64
+    /// leaves: 100 % and 98.5 %. (A first version, depth-first with 32 leaves in each tree,
+    /// had 99.5 % and 77 % at a higher cost.)
     #[test]
     fn budgeted_search_bounds_and_recall() {
         let t = clustered(20_000);
