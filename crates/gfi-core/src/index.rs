@@ -502,10 +502,28 @@ impl Ranked for (f64, u32, f64) {
     }
 }
 
-/// Replaces `best` by `it` when it is nearer to `q`, or as near with a lower id.
+/// A squared-distance cap for partial sums: a partial sum above `capped(limit)` proves that the
+/// full distance exceeds `limit`, also after rounding (the margin 1e-12 exceeds the relative
+/// rounding of the square, of the sum and of the square root together).
+#[inline]
+fn capped(limit: f64) -> f64 {
+    limit * limit * (1.0 + 1e-12)
+}
+
+/// Replaces `best` by `it` when it is nearer to `q`, or as near with a lower id. Gives up on a
+/// point once a partial sum (checked every 4 components) proves it farther than `best`.
 #[inline]
 fn consider<const D: usize>(q: &[f64; D], it: &Item<D>, best: &mut (u32, f64)) {
-    let d = dist2(&it.p, q).sqrt();
+    let cap = capped(best.1);
+    let mut s = 0.0;
+    for i in 0..D {
+        let d = it.p[i] - q[i];
+        s += d * d;
+        if i % 4 == 3 && s > cap {
+            return;
+        }
+    }
+    let d = s.sqrt();
     if d.total_cmp(&best.1).then(it.id.cmp(&best.0)).is_lt() {
         *best = (it.id, d);
     }
