@@ -146,11 +146,28 @@ impl<const D: usize> KdForest<D> {
         self.len == 0
     }
 
-    /// Reserves room for `additional` more ids (and a full buffer), so that inserting them
-    /// does not reallocate outside the merges into new or larger levels.
+    /// Reserves room for `additional` more points under ids up to `additional` past the
+    /// largest so far: the id table, the buffer, every level (and its nodes) the merges will
+    /// fill, and the merge buffer. Inserting them then allocates nothing.
     pub fn reserve(&mut self, additional: usize) {
         self.loc.reserve(additional);
         self.buffer.reserve(BUFFER.saturating_sub(self.buffer.len()));
+        let target = self.len + additional;
+        let mut top = 0;
+        while BUFFER << (top + 1) <= target {
+            top += 1;
+        }
+        while self.levels.len() <= top {
+            self.levels.push(Level { items: Vec::new(), nodes: Vec::new() });
+        }
+        for (j, level) in self.levels.iter_mut().enumerate().take(top + 1) {
+            let size = BUFFER << j;
+            level.items.reserve(size.saturating_sub(level.items.len()));
+            // Halving 64·2^j points down to leaves of 32 makes 2^(j+2) − 1 nodes.
+            let nodes = 4usize << j;
+            level.nodes.reserve(nodes.saturating_sub(level.nodes.len()));
+        }
+        self.scratch.reserve((BUFFER << top).saturating_sub(self.scratch.len()));
     }
 
     /// Stores point `p` under `id` with augmented values `a` and `b` and returns `true`; returns
@@ -538,6 +555,12 @@ pub struct SearchScratch {
 }
 
 impl SearchScratch {
+    /// Room for `additional` queued nodes (a budgeted search of b leaves queues at most about
+    /// b × tree depth).
+    pub fn reserve(&mut self, additional: usize) {
+        self.items.reserve(additional);
+    }
+
     fn less(a: &(f64, u32, u32), b: &(f64, u32, u32)) -> bool {
         a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)).is_lt()
     }

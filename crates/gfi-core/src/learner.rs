@@ -393,13 +393,14 @@ impl<const N: usize, const M: usize> Learner<N, M> {
     }
 
     /// Reserves room for `additional` more iterations, so that they do not reallocate the
-    /// table's and the sensitivity medians' growing arrays (a clone has exactly the room it needs, and its
+    /// table's, the index's and the sensitivity medians' growing arrays (a clone has exactly the room it needs, and its
     /// first iteration would otherwise copy the whole entry list).
     pub fn reserve(&mut self, additional: usize) {
         self.table.reserve(additional);
         for m in &mut self.sensitivity {
             m.reserve(additional);
         }
+        self.search_scratch.reserve(4096);
     }
 
     /// The table.

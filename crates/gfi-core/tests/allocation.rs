@@ -63,6 +63,12 @@ fn allocations_per_iteration_stay_within_the_measured_bounds() {
     assert!(small < 0.5, "allocations per iteration at 200 entries: {per_iteration:?}");
     assert!(large < 0.5, "allocations per iteration at 2000 entries: {per_iteration:?}");
 
+    // After `reserve`, iterations allocate nothing at all.
+    l.reserve(300);
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    l.run(&mut p, 300).unwrap();
+    assert_eq!(ALLOCATIONS.load(Ordering::SeqCst) - before, 0, "300 reserved GFI iterations");
+
     // The best-entry search allocates nothing once its output buffer has its size.
     let mut out = Vec::with_capacity(32);
     let before = ALLOCATIONS.load(Ordering::SeqCst);
