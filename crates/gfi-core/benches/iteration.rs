@@ -2,33 +2,18 @@
 //! 12-d actions and 2-d task with 18-d actions, a cheap linear plant), and a 100k-trial RFI run
 //! with its performance evaluation. Run with `cargo bench -p gfi-core`.
 
+mod common;
+
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
+use common::Cheap;
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use gfi_core::rng::{stream, uniform};
 use gfi_core::{
-    ActionBounds, GfiConfig, Learner, LearnerConfig, Method, Outcome, Penalty, Plant, PlantFailure,
-    Region, RfiConfig, query,
+    ActionBounds, GfiConfig, Learner, LearnerConfig, Method, Penalty, Plant, Region, RfiConfig,
+    query,
 };
-
-/// result_k = Σ_i c_ki a_i, effort = Σ a_i²: a few dozen flops.
-#[derive(Clone)]
-struct Cheap<const N: usize, const M: usize>;
-impl<const N: usize, const M: usize> Plant<N, M> for Cheap<N, M> {
-    fn bounds(&self) -> ActionBounds {
-        ActionBounds::uniform(M, -6.0, 6.0)
-    }
-    fn execute(&mut self, a: &[f64; M]) -> Result<Outcome<N>, PlantFailure> {
-        let result = std::array::from_fn(|k| {
-            (0..M).map(|i| (20.0 + ((i * 7 + k * 13) % 11) as f64 * 10.0) * a[i]).sum()
-        });
-        Ok(Outcome { result, effort: a.iter().map(|v| v * v).sum() })
-    }
-    fn predicted_effort(&self, a: &[f64; M]) -> Option<f64> {
-        Some(a.iter().map(|v| v * v).sum())
-    }
-}
 
 fn random_actions<const M: usize>(count: usize, rng: &mut gfi_core::rng::GfiRng) -> Vec<[f64; M]> {
     (0..count).map(|_| std::array::from_fn(|_| uniform(rng, 0.0, 3.0))).collect()

@@ -8,31 +8,14 @@
 //! ```
 #![allow(clippy::print_stdout)]
 
+#[path = "../benches/common/mod.rs"]
+mod common;
+
 use std::time::Instant;
 
+use common::Cheap;
 use gfi_core::rng::{stream, uniform};
-use gfi_core::{
-    ActionBounds, ActionSearch, GfiConfig, Learner, LearnerConfig, Method, Outcome, Plant,
-    PlantFailure, Region,
-};
-
-/// The bench's cheap linear plant: result_k = Σ_i c_ki a_i, effort = Σ a_i².
-#[derive(Clone)]
-struct Cheap<const N: usize, const M: usize>;
-impl<const N: usize, const M: usize> Plant<N, M> for Cheap<N, M> {
-    fn bounds(&self) -> ActionBounds {
-        ActionBounds::uniform(M, -6.0, 6.0)
-    }
-    fn execute(&mut self, a: &[f64; M]) -> Result<Outcome<N>, PlantFailure> {
-        let result = std::array::from_fn(|k| {
-            (0..M).map(|i| (20.0 + ((i * 7 + k * 13) % 11) as f64 * 10.0) * a[i]).sum()
-        });
-        Ok(Outcome { result, effort: a.iter().map(|v| v * v).sum() })
-    }
-    fn predicted_effort(&self, a: &[f64; M]) -> Option<f64> {
-        Some(a.iter().map(|v| v * v).sum())
-    }
-}
+use gfi_core::{ActionSearch, GfiConfig, Learner, LearnerConfig, Method, Plant, Region};
 
 fn per_iteration<const N: usize, const M: usize>(l: &Learner<N, M>, steps: u64) -> f64 {
     let mut c = l.clone();
