@@ -9,10 +9,13 @@
 //! `b` = the distance to the K-th neighbour (for the reverse-neighbour search of the goodness
 //! update); `b` may change after insertion ([`KdForest::set_b`]).
 //!
-//! Queries are depth-first with the nearer child first and prune on exact lower bounds, on a
-//! fixed-size stack: they never allocate. Answers do not depend on the tree shape: every query
-//! orders its candidates by (key, id), so ties go to the lower id, whatever the insertion
-//! history. Why not a crate: rstar's R*-tree allocates a heap per nearest-neighbour query and
+//! Exact queries are depth-first with the nearer child first and prune on exact lower bounds,
+//! on a fixed-size stack: they never allocate. The budgeted nearest-neighbour search is a
+//! priority search over all trees at once, on a caller-owned heap ([`SearchScratch`]) that is
+//! reused without allocating once grown. Answers of exact queries do not depend on the tree
+//! shape: every query orders its candidates by (key, id), so ties go to the lower id, whatever
+//! the insertion history; the budgeted search depends on the insertion history only through the
+//! (deterministic) trees. Why not a crate: rstar's R*-tree allocates a heap per nearest-neighbour query and
 //! cannot prune on an augmented value; kiddo 5.3 panics once more than a bucket of identical
 //! points is inserted (which clipped actions produce) and has neither augmented values nor
 //! reverse queries. Building static trees by median splits sidesteps duplicates entirely.
