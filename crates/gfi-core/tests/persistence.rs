@@ -109,3 +109,19 @@ fn damaged_bytes_are_rejected_with_typed_errors() {
         GfiError::DimensionMismatch { .. }
     ));
 }
+
+/// Past 1087 entries the nearest-action search is budgeted, and its answers depend on the
+/// index's trees; the trees are rebuilt from the entries in insertion order, so a resumed run
+/// still continues bit for bit.
+#[test]
+fn resumed_runs_continue_bit_identically_with_the_budgeted_search() {
+    let (mut a, mut pa) = fresh(Method::Gfi(GfiConfig::default()));
+    a.run(&mut pa, 1299).unwrap();
+    let checkpoint = a.to_bytes().unwrap();
+    a.run(&mut pa, 150).unwrap();
+    assert!(a.table().len() > 1087);
+    let mut resumed = Learner::<1, 12>::from_bytes(&checkpoint).unwrap();
+    let mut pb = Linear::<1, 12>::new(100.0, 6.0);
+    resumed.run(&mut pb, 150).unwrap();
+    assert_eq!(resumed.to_bytes().unwrap(), a.to_bytes().unwrap());
+}
