@@ -31,10 +31,10 @@ pub const NONE: u32 = u32::MAX;
 /// `Loc::level` of a point in the buffer.
 const IN_BUFFER: u32 = u32::MAX - 1;
 
-/// Squared Euclidean distance, summed in component order (the order [`crate::table::dist`]
-/// uses, so that `sqrt` of it is that distance to the bit).
+/// Squared Euclidean distance, summed in component order; its square root is the table's
+/// distance ([`crate::table::dist`]) to the bit.
 #[inline]
-fn dist2<const D: usize>(a: &[f64; D], b: &[f64; D]) -> f64 {
+pub(crate) fn dist2<const D: usize>(a: &[f64; D], b: &[f64; D]) -> f64 {
     let mut s = 0.0;
     for i in 0..D {
         let d = a[i] - b[i];
@@ -422,7 +422,7 @@ impl<const D: usize> KdForest<D> {
                     return;
                 }
                 let d = dist2(&it.p, self.q).sqrt();
-                insert_bounded(self.out, self.k, (d, it.id));
+                insert_ranked(self.out, self.k, (d, it.id));
             }
         }
         out.clear();
@@ -456,16 +456,7 @@ impl<const D: usize> KdForest<D> {
             }
             fn visit(&mut self, it: &Item<D>) {
                 let d = dist2(&it.p, self.q).sqrt();
-                let key = it.a + self.w * d;
-                let before = |s: &R| s.key().total_cmp(&key).then(s.id().cmp(&it.id));
-                if self.out.len() == self.k {
-                    if before(&self.out[self.k - 1]).is_le() {
-                        return;
-                    }
-                    self.out.pop();
-                }
-                let pos = self.out.partition_point(|s| before(s).is_lt());
-                self.out.insert(pos, R::new(key, it.id, d));
+                insert_ranked(self.out, self.k, R::new(it.a + self.w * d, it.id, d));
             }
         }
         out.clear();
@@ -608,9 +599,21 @@ impl SearchScratch {
     }
 }
 
-/// Inserts `x` into the list `out`, kept sorted by (distance, id) and at most `k` long.
-fn insert_bounded(out: &mut Vec<(f64, u32)>, k: usize, x: (f64, u32)) {
-    let cmp = |s: &(f64, u32)| s.0.total_cmp(&x.0).then(s.1.cmp(&x.1));
+impl Ranked for (f64, u32) {
+    fn new(key: f64, id: u32, _dist: f64) -> Self {
+        (key, id)
+    }
+    fn key(&self) -> f64 {
+        self.0
+    }
+    fn id(&self) -> u32 {
+        self.1
+    }
+}
+
+/// Inserts `x` into the list `out`, kept sorted by (key, id) and at most `k` long.
+fn insert_ranked<R: Ranked>(out: &mut Vec<R>, k: usize, x: R) {
+    let cmp = |s: &R| s.key().total_cmp(&x.key()).then(s.id().cmp(&x.id()));
     if out.len() == k {
         if cmp(&out[k - 1]).is_le() {
             return;

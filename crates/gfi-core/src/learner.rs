@@ -560,7 +560,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                 self.bounds.clip(&mut a);
                 self.execute(plant, a, Origin::Random, None, None, 0, None)
             }
-            Method::Gfi(_) | Method::Moore(_) => self.guided_step(plant),
+            Method::Gfi(_) | Method::Moore(_) => self.guided_step(plant, None),
         }
     }
 
@@ -593,14 +593,11 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                 reason: "random fill-in takes no goal",
             });
         }
-        self.guided_step_for(plant, Some(goal))
+        self.guided_step(plant, Some(goal))
     }
 
-    fn guided_step<P: Plant<N, M>>(&mut self, plant: &mut P) -> Result<StepReport<N, M>, GfiError> {
-        self.guided_step_for(plant, None)
-    }
-
-    fn guided_step_for<P: Plant<N, M>>(
+    /// One GFI or Moore iteration towards `goal`, or towards the configured goal choice's.
+    fn guided_step<P: Plant<N, M>>(
         &mut self,
         plant: &mut P,
         goal: Option<[f64; N]>,

@@ -320,12 +320,7 @@ impl<const N: usize, const M: usize> Table<N, M> {
 /// Euclidean distance.
 #[inline]
 pub(crate) fn dist<const D: usize>(a: &[f64; D], b: &[f64; D]) -> f64 {
-    let mut s = 0.0;
-    for i in 0..D {
-        let d = a[i] - b[i];
-        s += d * d;
-    }
-    s.sqrt()
+    crate::index::dist2(a, b).sqrt()
 }
 
 #[cfg(test)]
@@ -386,7 +381,7 @@ mod budget_tests {
 
     /// A table of scaled actions uniform in [0, 0.5]^12 (the bench's random fill, where the
     /// nearest-neighbour distance at 20 000 entries is about the local-modification step).
-    fn clustered(n: usize) -> Table<1, 12> {
+    fn random_fill(n: usize) -> Table<1, 12> {
         let mut rng = stream(8, "budget-test", 0);
         let mut t = Table::<1, 12>::new(5, [1.0; 12], false, true);
         for _ in 0..n {
@@ -420,7 +415,7 @@ mod budget_tests {
     /// is the exact one.
     #[test]
     fn budgeted_search_is_exact_on_small_tables() {
-        let t = clustered(1087);
+        let t = random_fill(1087);
         let search = ActionSearch::default();
         let mut sc = SearchScratch::default();
         for (q, hint) in queries(&t, 300) {
@@ -443,7 +438,7 @@ mod budget_tests {
     /// had 99.5 % and 77 % at a higher cost.)
     #[test]
     fn budgeted_search_bounds_and_recall() {
-        let t = clustered(20_000);
+        let t = random_fill(20_000);
         let search = ActionSearch::default();
         let mut sc = SearchScratch::default();
         let local = queries(&t, 400);
