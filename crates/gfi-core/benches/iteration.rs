@@ -19,10 +19,18 @@ fn random_actions<const M: usize>(count: usize, rng: &mut gfi_core::rng::GfiRng)
     (0..count).map(|_| std::array::from_fn(|_| uniform(rng, 0.0, 3.0))).collect()
 }
 
-/// One GFI iteration on a table of (about) `size` entries. The learner is cloned every 32 timed
-/// iterations, outside the timing, so the table grows by at most 33 during a measurement; the
-/// clone reserves room for them (or its first push would copy the whole entry list) and runs
-/// one untimed iteration first, so that the timed ones do not pay for the clone's cold caches.
+/// One GFI iteration on a table of (about) `size` entries, filled with random actions. Timed
+/// steps run on a clone of the filled learner, made outside the timing, which first reserves
+/// room for its steps (or its first push would copy the whole entry list) and takes up to 16
+/// untimed steps (`size / 100`, at least one), so that the timed ones do not pay for the
+/// clone's cold caches. A clone then serves a window of `size / 4` timed steps (at least 32,
+/// at most 256), across calls of the routine, before the next clone replaces it. Every clone
+/// replays the same steps, so the estimate is the mean over that fixed window: the same stage
+/// of learning after the fill for every size from 10^3 on, long enough to average the index
+/// merges (one per 64 insertions), and short enough that the table grows by at most a quarter
+/// (a third at 10^2). (One clone per call of the routine made criterion plan its samples from
+/// the clone's cost, a few timed steps each at 10^5; a window proportional to the size timed a
+/// later stage of learning on larger tables.)
 fn sizes<const N: usize, const M: usize>(c: &mut Criterion, name: &str, region: Region) {
     let mut plant = Cheap::<N, M>;
     let cfg = LearnerConfig::new(Method::Gfi(GfiConfig::default()), region, 1);
@@ -33,21 +41,30 @@ fn sizes<const N: usize, const M: usize>(c: &mut Criterion, name: &str, region: 
     for size in [100, 1_000, 10_000, 100_000] {
         l.seed(&mut plant, &random_actions::<M>(size - filled, &mut rng)).unwrap();
         filled = size;
+        let warm = (size / 100).clamp(1, 16) as u64;
+        let window = (size / 4).clamp(32, 256) as u64;
+        // The clone in use and the timed steps it has taken.
+        let mut current: Option<(Learner<N, M>, u64)> = None;
         g.bench_with_input(BenchmarkId::from_parameter(size), &size, |b, _| {
             b.iter_custom(|iters| {
+                let mut p = Cheap::<N, M>;
                 let mut total = Duration::ZERO;
                 let mut done = 0;
                 while done < iters {
-                    let mut fresh = l.clone();
-                    fresh.reserve(33);
-                    let mut p = Cheap::<N, M>;
-                    fresh.step(&mut p).unwrap();
-                    let chunk = (iters - done).min(32);
+                    if current.as_ref().is_none_or(|(_, taken)| *taken == window) {
+                        let mut fresh = l.clone();
+                        fresh.reserve((warm + window) as usize);
+                        fresh.run(&mut p, warm).unwrap();
+                        current = Some((fresh, 0));
+                    }
+                    let (fresh, taken) = current.as_mut().unwrap();
+                    let chunk = (iters - done).min(window - *taken);
                     let start = Instant::now();
                     for _ in 0..chunk {
                         black_box(fresh.step(&mut p).unwrap());
                     }
                     total += start.elapsed();
+                    *taken += chunk;
                     done += chunk;
                 }
                 total
