@@ -17,8 +17,12 @@ use common::Cheap;
 use gfi_core::rng::{stream, uniform};
 use gfi_core::{ActionSearch, GfiConfig, Learner, LearnerConfig, Method, Plant, Region};
 
+/// µs per step of `steps` steps on a clone of `l`, after 16 untimed ones (the clone's caches
+/// are cold), with room reserved (or its first push would copy the whole entry list).
 fn per_iteration<const N: usize, const M: usize>(l: &Learner<N, M>, steps: u64) -> f64 {
     let mut c = l.clone();
+    c.reserve(16 + steps as usize);
+    c.run(&mut Cheap::<N, M>, 16).unwrap_or_else(|e| panic!("GFI step failed: {e}"));
     let t = Instant::now();
     c.run(&mut Cheap::<N, M>, steps).unwrap_or_else(|e| panic!("GFI step failed: {e}"));
     t.elapsed().as_secs_f64() * 1e6 / steps as f64
