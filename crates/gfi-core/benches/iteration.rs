@@ -7,17 +7,13 @@ mod common;
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
-use common::Cheap;
+use common::{Cheap, random_actions};
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use gfi_core::rng::{stream, uniform};
+use gfi_core::rng::stream;
 use gfi_core::{
     ActionBounds, GfiConfig, Learner, LearnerConfig, Method, Penalty, Plant, Region, RfiConfig,
     query,
 };
-
-fn random_actions<const M: usize>(count: usize, rng: &mut gfi_core::rng::GfiRng) -> Vec<[f64; M]> {
-    (0..count).map(|_| std::array::from_fn(|_| uniform(rng, 0.0, 3.0))).collect()
-}
 
 /// One GFI iteration on a table of (about) `size` entries, filled with random actions. Timed
 /// steps run on a clone of the filled learner, made outside the timing, which first reserves

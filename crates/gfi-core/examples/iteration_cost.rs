@@ -19,8 +19,8 @@ mod common;
 
 use std::time::Instant;
 
-use common::Cheap;
-use gfi_core::rng::{stream, uniform};
+use common::{Cheap, random_actions};
+use gfi_core::rng::stream;
 use gfi_core::{GfiConfig, Learner, LearnerConfig, Method, Plant, Region};
 
 #[inline(never)]
@@ -33,9 +33,7 @@ fn cost<const N: usize, const M: usize>(region: Region, size: usize, steps: u64,
     let mut l = Learner::<N, M>::new(cfg, Cheap::<N, M>.bounds()).expect("valid config");
     // The bench's fill: the same stream, so the same table.
     let mut rng = stream(99, "bench-fill", 0);
-    let fill: Vec<[f64; M]> =
-        (0..size).map(|_| std::array::from_fn(|_| uniform(&mut rng, 0.0, 3.0))).collect();
-    l.seed(&mut Cheap::<N, M>, &fill).expect("fill executes");
+    l.seed(&mut Cheap::<N, M>, &random_actions::<M>(size, &mut rng)).expect("fill executes");
     l.reserve((warm + steps) as usize);
     l.run(&mut Cheap::<N, M>, warm).unwrap_or_else(|e| panic!("GFI step failed: {e}"));
     let start = Instant::now();

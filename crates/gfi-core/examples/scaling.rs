@@ -13,8 +13,8 @@ mod common;
 
 use std::time::Instant;
 
-use common::Cheap;
-use gfi_core::rng::{stream, uniform};
+use common::{Cheap, random_actions};
+use gfi_core::rng::stream;
 use gfi_core::{ActionSearch, GfiConfig, Learner, LearnerConfig, Method, Plant, Region};
 
 /// µs per step of `steps` steps on a clone of `l`, after 16 untimed ones (the clone's caches
@@ -42,16 +42,13 @@ fn scaling<const N: usize, const M: usize>(
     let mut random = Learner::<N, M>::new(cfg.clone(), bounds.clone()).expect("valid config");
     let mut grown = Learner::<N, M>::new(cfg, bounds).expect("valid config");
     let mut rng = stream(99, "bench-fill", 0);
-    let draw = |rng: &mut gfi_core::rng::GfiRng| -> [f64; M] {
-        std::array::from_fn(|_| uniform(rng, 0.0, 3.0))
-    };
-    let seeds: Vec<[f64; M]> = (0..10).map(|_| draw(&mut rng)).collect();
+    let seeds = random_actions::<M>(10, &mut rng);
     grown.seed(&mut Cheap::<N, M>, &seeds).expect("seeds execute");
     println!("N = {N}, M = {M}, {search:?}: µs per GFI iteration ({steps} from each size)");
     println!("{:>9} {:>14} {:>14}", "entries", "random fill", "GFI-grown");
     let mut size = 100;
     while size <= max {
-        let fill: Vec<[f64; M]> = (random.table().len()..size).map(|_| draw(&mut rng)).collect();
+        let fill = random_actions::<M>(size.saturating_sub(random.table().len()), &mut rng);
         random.seed(&mut Cheap::<N, M>, &fill).expect("fill executes");
         let grown_cost = if grow {
             let more = size as u64 - grown.iteration();

@@ -1,5 +1,7 @@
-//! The cheap plant shared by the iteration bench and the scaling example.
+//! The cheap plant and the random fill shared by the iteration bench and the examples that
+//! time iterations (`scaling`, `iteration_cost`).
 
+use gfi_core::rng::{GfiRng, uniform};
 use gfi_core::{ActionBounds, Outcome, Plant, PlantFailure};
 
 /// result_k = Σ_i c_ki a_i (c from 20 to 120), effort = Σ a_i²: a few dozen flops.
@@ -19,4 +21,9 @@ impl<const N: usize, const M: usize> Plant<N, M> for Cheap<N, M> {
     fn predicted_effort(&self, a: &[f64; M]) -> Option<f64> {
         Some(a.iter().map(|v| v * v).sum())
     }
+}
+
+/// `count` actions uniform in [0, 3]^M, drawn in order from `rng`: the tables' random fill.
+pub(crate) fn random_actions<const M: usize>(count: usize, rng: &mut GfiRng) -> Vec<[f64; M]> {
+    (0..count).map(|_| std::array::from_fn(|_| uniform(rng, 0.0, 3.0))).collect()
 }
