@@ -23,8 +23,8 @@ use gfi_core::{
 /// at most 256), across calls of the routine, before the next clone replaces it. Every clone
 /// replays the same steps, so the estimate is the mean over that fixed window: the same stage
 /// of learning after the fill for every size from 10^3 on, long enough to average the index
-/// merges (one per 64 insertions), and short enough that the table grows by at most a quarter
-/// (a third at 10^2). (One clone per call of the routine made criterion plan its samples from
+/// merges (one per 64 insertions), and short enough that the table grows by at most about a
+/// quarter (a third at 10^2). (One clone per call of the routine made criterion plan its samples from
 /// the clone's cost, a few timed steps each at 10^5; a window proportional to the size timed a
 /// later stage of learning on larger tables.)
 fn sizes<const N: usize, const M: usize>(c: &mut Criterion, name: &str, region: Region) {
