@@ -43,22 +43,26 @@ pub(crate) fn dist2<const D: usize>(a: &[f64; D], b: &[f64; D]) -> f64 {
     s
 }
 
-/// Squared distance from `q` to the box [lo, hi]: never larger than [`dist2`] from `q` to any
-/// point in the box, also in floating point (each term and each partial sum is monotone).
+/// Squared distance from `q` to the box [lo, hi], rounded down: never larger than [`dist2`]
+/// from `q` to any point in the box, also in floating point.
+///
+/// The gaps are summed in four interleaved partial sums (independent chains of additions, so
+/// the processor overlaps them; a single chain of D dependent additions was a quarter of a
+/// search's time in 18 dimensions). A different order of summation than [`dist2`]'s may round
+/// up where `dist2` rounds down, so the sum is scaled by 1 − 10⁻¹²: each of both sums of D
+/// non-negative terms is within a relative D · 2⁻⁵³ of its exact value, and the exact box sum
+/// is at most the exact point sum, so the scaled sum stays below `dist2` for any D < 10³.
 #[inline]
 fn box_dist2<const D: usize>(q: &[f64; D], lo: &[f64; D], hi: &[f64; D]) -> f64 {
-    let mut s = 0.0;
+    let mut acc = [0.0f64; 4];
     for i in 0..D {
-        let g = if q[i] < lo[i] {
-            lo[i] - q[i]
-        } else if q[i] > hi[i] {
-            q[i] - hi[i]
-        } else {
-            0.0
-        };
-        s += g * g;
+        let below = lo[i] - q[i];
+        let above = q[i] - hi[i];
+        let m = if below > above { below } else { above };
+        let g = if m > 0.0 { m } else { 0.0 };
+        acc[i % 4] += g * g;
     }
-    s
+    ((acc[0] + acc[1]) + (acc[2] + acc[3])) * (1.0 - 1e-12)
 }
 
 #[derive(Debug, Clone, Copy)]
