@@ -547,9 +547,12 @@ fn consider<const D: usize>(q: &[f64; D], it: &Item<D>, best: &mut (u32, f64)) {
 /// The reusable heap of the budgeted nearest-neighbour search: a binary min-heap of
 /// (bound, tree, node) ordered by the total order of the three, so that the visiting order is
 /// deterministic. Keep one per thread of queries; once grown it is reused without allocating.
+///
+/// Bounds are never negative, so their bit patterns order as the numbers do: an entry is kept
+/// as the pair of integers (bits of the bound, tree << 32 | node), compared in one step each.
 #[derive(Debug, Clone, Default)]
 pub struct SearchScratch {
-    items: Vec<(f64, u32, u32)>,
+    items: Vec<(u64, u64)>,
 }
 
 impl SearchScratch {
@@ -559,11 +562,13 @@ impl SearchScratch {
         self.items.reserve(additional);
     }
 
-    fn less(a: &(f64, u32, u32), b: &(f64, u32, u32)) -> bool {
-        a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)).is_lt()
+    fn less(a: &(u64, u64), b: &(u64, u64)) -> bool {
+        a < b
     }
 
-    fn push(&mut self, x: (f64, u32, u32)) {
+    fn push(&mut self, (bound, tree, node): (f64, u32, u32)) {
+        debug_assert!(bound >= 0.0 && bound.is_sign_positive());
+        let x = (bound.to_bits(), (u64::from(tree) << 32) | u64::from(node));
         let mut i = self.items.len();
         self.items.push(x);
         while i > 0 {
@@ -577,9 +582,10 @@ impl SearchScratch {
     }
 
     fn pop(&mut self) -> Option<(f64, u32, u32)> {
+        let unpack = |(bits, at): (u64, u64)| (f64::from_bits(bits), (at >> 32) as u32, at as u32);
         let last = self.items.pop()?;
         if self.items.is_empty() {
-            return Some(last);
+            return Some(unpack(last));
         }
         let top = std::mem::replace(&mut self.items[0], last);
         let len = self.items.len();
@@ -599,7 +605,7 @@ impl SearchScratch {
             self.items.swap(i, m);
             i = m;
         }
-        Some(top)
+        Some(unpack(top))
     }
 }
 
