@@ -698,6 +698,41 @@ mod tests {
         )
     }
 
+    /// The box bound is a lower bound of the point distance as computed, bit for bit, for
+    /// points inside the box, down to the degenerate box of a single point (where the two
+    /// orders of summation meet and only the scaling keeps the bound below). Points with
+    /// coordinates of mixed magnitudes make the two orders round differently.
+    #[test]
+    fn box_bound_stays_below_the_point_distance() {
+        let mut rng = crate::rng::stream(5, "box-bound-test", 0);
+        let mut coordinate = |scale: f64| crate::rng::uniform(&mut rng, -scale, scale);
+        let mut degenerate_equal = 0;
+        for trial in 0..20_000 {
+            let scale = [1e-3, 1.0, 7.0, 1e5][trial % 4];
+            let q: [f64; 18] = std::array::from_fn(|_| coordinate(scale));
+            let p: [f64; 18] = std::array::from_fn(|_| coordinate(scale));
+            let margin: [f64; 18] = std::array::from_fn(|_| coordinate(scale).abs());
+            let exact = dist2(&p, &q);
+            // The single-point box.
+            let single = box_dist2(&q, &p, &p);
+            assert!(single <= exact, "{single} > {exact} for p = {p:?}, q = {q:?}");
+            degenerate_equal += usize::from(single == exact);
+            // A box around p.
+            let lo: [f64; 18] = std::array::from_fn(|i| p[i] - margin[i]);
+            let hi: [f64; 18] = std::array::from_fn(|i| p[i] + margin[i]);
+            assert!(box_dist2(&q, &lo, &hi) <= exact);
+        }
+        // The scaling is what keeps the bound below: without it, the bound equals the distance
+        // in most cases and exceeds it in some; with it, never equal (a bound that only works
+        // by accident of equal rounding would show here).
+        assert_eq!(degenerate_equal, 0);
+        // And it costs nothing that matters: the bound is within 1e-11 of the distance.
+        let q = [0.3; 18];
+        let p: [f64; 18] = std::array::from_fn(|i| i as f64 * 0.1);
+        let (b, e) = (box_dist2(&q, &p, &p), dist2(&p, &q));
+        assert!(b < e && (e - b) / e < 1e-11, "{b} vs {e}");
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(48))]
 
