@@ -716,7 +716,7 @@ mod tests {
             // The single-point box.
             let single = box_dist2(&q, &p, &p);
             assert!(single <= exact, "{single} > {exact} for p = {p:?}, q = {q:?}");
-            degenerate_equal += usize::from(single == exact);
+            degenerate_equal += usize::from(single.to_bits() == exact.to_bits());
             // A box around p.
             let lo: [f64; 18] = std::array::from_fn(|i| p[i] - margin[i]);
             let hi: [f64; 18] = std::array::from_fn(|i| p[i] + margin[i]);
