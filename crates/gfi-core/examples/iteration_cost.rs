@@ -7,11 +7,12 @@
 //! ```text
 //! cargo build --release -p gfi-core --example iteration_cost
 //! valgrind --tool=callgrind --collect-atstart=no --toggle-collect='*timed_steps*' \
-//!     target/release/examples/iteration_cost <1 | 2> <size> <steps> [warm]
+//!     target/release/examples/iteration_cost <1 | 2 | 3 | 4> <size> <steps> [warm]
 //! ```
 //!
 //! (total instructions divided by `steps`; `1` is the 1-d task with 12-d actions, `2` the 2-d
-//! task with 18-d actions).
+//! task with 18-d actions, as in the bench; `3` and `4` swap the action dimensions, 1-d with
+//! 18-d actions and 2-d with 12-d, to tell the two dimensions' effects apart).
 #![allow(clippy::print_stdout)]
 
 #[path = "../benches/common/mod.rs"]
@@ -44,7 +45,7 @@ fn cost<const N: usize, const M: usize>(region: Region, size: usize, steps: u64,
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let usage = "usage: iteration_cost <1 | 2> <size> <steps> [warm]";
+    let usage = "usage: iteration_cost <1 | 2 | 3 | 4> <size> <steps> [warm]";
     let arg = |i: usize| args.get(i).and_then(|s| s.parse::<u64>().ok());
     let (Some(task), Some(size), Some(steps)) = (arg(1), arg(2), arg(3)) else {
         println!("{usage}");
@@ -54,6 +55,13 @@ fn main() {
     match task {
         1 => cost::<1, 12>(Region::new(vec![0.0], vec![2500.0]), size as usize, steps, warm),
         2 => cost::<2, 18>(
+            Region::new(vec![0.0, 0.0], vec![2500.0, 1200.0]),
+            size as usize,
+            steps,
+            warm,
+        ),
+        3 => cost::<1, 18>(Region::new(vec![0.0], vec![2500.0]), size as usize, steps, warm),
+        4 => cost::<2, 12>(
             Region::new(vec![0.0, 0.0], vec![2500.0, 1200.0]),
             size as usize,
             steps,
