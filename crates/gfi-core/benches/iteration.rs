@@ -7,7 +7,7 @@ mod common;
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
-use common::{Cheap, random_actions};
+use common::{Cheap, random_actions, region_1d, region_2d};
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use gfi_core::rng::stream;
 use gfi_core::{
@@ -71,12 +71,12 @@ fn sizes<const N: usize, const M: usize>(c: &mut Criterion, name: &str, region: 
 }
 
 fn gfi_iteration(c: &mut Criterion) {
-    sizes::<1, 12>(c, "gfi_iteration_1d_m12", Region::new(vec![0.0], vec![2500.0]));
-    sizes::<2, 18>(c, "gfi_iteration_2d_m18", Region::new(vec![0.0, 0.0], vec![2500.0, 1200.0]));
+    sizes::<1, 12>(c, "gfi_iteration_1d_m12", region_1d());
+    sizes::<2, 18>(c, "gfi_iteration_2d_m18", region_2d());
 }
 
 fn rfi_100k(c: &mut Criterion) {
-    let region = Region::new(vec![0.0], vec![2500.0]);
+    let region = region_1d();
     let grid = query::grid(&region, [101]).unwrap();
     let mut g = c.benchmark_group("rfi");
     g.sample_size(10);

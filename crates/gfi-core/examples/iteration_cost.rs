@@ -20,7 +20,7 @@ mod common;
 
 use std::time::Instant;
 
-use common::{Cheap, random_actions};
+use common::{Cheap, random_actions, region_1d, region_2d};
 use gfi_core::rng::stream;
 use gfi_core::{GfiConfig, Learner, LearnerConfig, Method, Plant, Region};
 
@@ -53,20 +53,10 @@ fn main() {
     };
     let warm = arg(4).unwrap_or(16);
     match task {
-        1 => cost::<1, 12>(Region::new(vec![0.0], vec![2500.0]), size as usize, steps, warm),
-        2 => cost::<2, 18>(
-            Region::new(vec![0.0, 0.0], vec![2500.0, 1200.0]),
-            size as usize,
-            steps,
-            warm,
-        ),
-        3 => cost::<1, 18>(Region::new(vec![0.0], vec![2500.0]), size as usize, steps, warm),
-        4 => cost::<2, 12>(
-            Region::new(vec![0.0, 0.0], vec![2500.0, 1200.0]),
-            size as usize,
-            steps,
-            warm,
-        ),
+        1 => cost::<1, 12>(region_1d(), size as usize, steps, warm),
+        2 => cost::<2, 18>(region_2d(), size as usize, steps, warm),
+        3 => cost::<1, 18>(region_1d(), size as usize, steps, warm),
+        4 => cost::<2, 12>(region_2d(), size as usize, steps, warm),
         _ => println!("{usage}"),
     }
 }

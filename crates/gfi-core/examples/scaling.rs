@@ -13,7 +13,7 @@ mod common;
 
 use std::time::Instant;
 
-use common::{Cheap, random_actions};
+use common::{Cheap, random_actions, region_1d, region_2d};
 use gfi_core::rng::stream;
 use gfi_core::{ActionSearch, GfiConfig, Learner, LearnerConfig, Method, Plant, Region};
 
@@ -75,6 +75,6 @@ fn main() {
         },
     };
     let grow = args.get(4).map(String::as_str) != Some("random");
-    scaling::<1, 12>(Region::new(vec![0.0], vec![2500.0]), max, steps, search, grow);
-    scaling::<2, 18>(Region::new(vec![0.0, 0.0], vec![2500.0, 1200.0]), max, steps, search, grow);
+    scaling::<1, 12>(region_1d(), max, steps, search, grow);
+    scaling::<2, 18>(region_2d(), max, steps, search, grow);
 }

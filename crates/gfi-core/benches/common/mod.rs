@@ -2,7 +2,17 @@
 //! time iterations (`scaling`, `iteration_cost`).
 
 use gfi_core::rng::{GfiRng, uniform};
-use gfi_core::{ActionBounds, Outcome, Plant, PlantFailure};
+use gfi_core::{ActionBounds, Outcome, Plant, PlantFailure, Region};
+
+/// The desired region of the timed 1-d task (landing distances).
+pub(crate) fn region_1d() -> Region {
+    Region::new(vec![0.0], vec![2500.0])
+}
+
+/// The desired region of the timed 2-d task.
+pub(crate) fn region_2d() -> Region {
+    Region::new(vec![0.0, 0.0], vec![2500.0, 1200.0])
+}
 
 /// result_k = Σ_i c_ki a_i (c from 20 to 120), effort = Σ a_i²: a few dozen flops.
 #[derive(Clone)]
