@@ -9,6 +9,13 @@
 //! `b` = the distance to the K-th neighbour (for the reverse-neighbour search of the goodness
 //! update); `b` may change after insertion ([`KdForest::set_b`]).
 //!
+//! Every leaf (of 32 points) also keeps its points' coordinates coded in one byte each on a
+//! grid across the leaf's box, with a bound of the coding error ([`LeafScreen`]): the
+//! nearest-point searches compute distances to the coded points first, 32 at a time in
+//! parallel lanes, and read only the points those cannot rule out (typically under 1 %), so a
+//! leaf scan reads `D` bytes per point instead of `8 D`. The screen is conservative, so the
+//! answers are the same bits as without it.
+//!
 //! Exact queries are depth-first with the nearer child first and prune on exact lower bounds,
 //! on a fixed-size stack: they never allocate. The budgeted nearest-neighbour search is a
 //! priority search over all trees at once, on a caller-owned heap ([`SearchScratch`]) that is
@@ -54,13 +61,24 @@ pub(crate) fn dist2<const D: usize>(a: &[f64; D], b: &[f64; D]) -> f64 {
 /// is at most the exact point sum, so the scaled sum stays below `dist2` for any D < 10³.
 #[inline]
 fn box_dist2<const D: usize>(q: &[f64; D], lo: &[f64; D], hi: &[f64; D]) -> f64 {
-    let mut acc = [0.0f64; 4];
-    for i in 0..D {
-        let below = lo[i] - q[i];
-        let above = q[i] - hi[i];
+    #[inline(always)]
+    fn gap2(q: f64, lo: f64, hi: f64) -> f64 {
+        let below = lo - q;
+        let above = q - hi;
         let m = if below > above { below } else { above };
         let g = if m > 0.0 { m } else { 0.0 };
-        acc[i % 4] += g * g;
+        g * g
+    }
+    // Component i goes to sum i mod 4, in blocks of four whose sums stay in registers.
+    let mut acc = [0.0f64; 4];
+    let whole = D / 4 * 4;
+    for b in (0..whole).step_by(4) {
+        for j in 0..4 {
+            acc[j] += gap2(q[b + j], lo[b + j], hi[b + j]);
+        }
+    }
+    for i in whole..D {
+        acc[i - whole] += gap2(q[i], lo[i], hi[i]);
     }
     ((acc[0] + acc[1]) + (acc[2] + acc[3])) * (1.0 - 1e-12)
 }
@@ -91,6 +109,35 @@ struct Node<const D: usize> {
 struct Level<const D: usize> {
     items: Vec<Item<D>>,
     nodes: Vec<Node<D>>,
+    /// One per leaf, indexed by the leaf's `right` field.
+    screens: Vec<LeafScreen<D>>,
+}
+
+impl<const D: usize> Level<D> {
+    fn empty() -> Self {
+        Self { items: Vec::new(), nodes: Vec::new(), screens: Vec::new() }
+    }
+}
+
+/// The distance screen of a leaf: its points' coordinates coded on a grid of 256 steps across
+/// the leaf's box, so that a scan reads `D` bytes per point instead of the point's `8 D` (the
+/// scans of the nearest-action search are bound by memory once the index outgrows the caches).
+///
+/// Point `p`'s code `c` decodes to `v = lo + c · step` (in `f32` steps); `radius` bounds
+/// ‖p − v‖ from above. By the triangle inequality ‖q − p‖ ≥ ‖q − v‖ − radius, so a point whose
+/// decoded distance, less the radius and the rounding of the `f32` evaluation, exceeds the best
+/// distance so far cannot be nearer and is skipped without reading it ([`scan_leaf`]).
+#[derive(Debug, Clone, Copy)]
+struct LeafScreen<const D: usize> {
+    /// `codes[i][k]`: coordinate i of the leaf's k-th point (dimension-major, so that a scan
+    /// runs over the points in parallel lanes).
+    codes: [[u8; LEAF]; D],
+    step: [f32; D],
+    /// Upper bound of ‖p − v‖ over the leaf's points; +∞ turns the screen off (a leaf with
+    /// coordinates too large for `f32` steps).
+    radius: f64,
+    /// ‖hi − lo‖ of the leaf's box, which bounds the `f32` rounding of the decoded distance.
+    width: f64,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -105,6 +152,13 @@ trait Visitor<const D: usize> {
     fn node_bound(&self, node: &Node<D>) -> f64;
     fn limit(&self) -> f64;
     fn visit(&mut self, item: &Item<D>);
+    /// Visits the points of leaf `nd` of `level`: each of them, unless the visitor can skip
+    /// some unread.
+    fn visit_leaf(&mut self, level: &Level<D>, nd: &Node<D>) {
+        for it in &level.items[nd.start as usize..nd.end as usize] {
+            self.visit(it);
+        }
+    }
 }
 
 /// A dynamic point index in R^D with augmented values (see the module documentation).
@@ -165,7 +219,7 @@ impl<const D: usize> KdForest<D> {
             top += 1;
         }
         while self.levels.len() <= top {
-            self.levels.push(Level { items: Vec::new(), nodes: Vec::new() });
+            self.levels.push(Level::empty());
         }
         for (j, level) in self.levels.iter_mut().enumerate().take(top + 1) {
             let size = BUFFER << j;
@@ -173,6 +227,9 @@ impl<const D: usize> KdForest<D> {
             // Halving 64·2^j points down to leaves of 32 makes 2^(j+2) − 1 nodes.
             let nodes = 4usize << j;
             level.nodes.reserve(nodes.saturating_sub(level.nodes.len()));
+            // And 2^(j+1) leaves.
+            let leaves = 2usize << j;
+            level.screens.reserve(leaves.saturating_sub(level.screens.len()));
         }
         self.scratch.reserve((BUFFER << top).saturating_sub(self.scratch.len()));
     }
@@ -198,13 +255,14 @@ impl<const D: usize> KdForest<D> {
         // Merge the buffer and the full levels below the first empty one into that level.
         let j = self.levels.iter().position(|l| l.items.is_empty()).unwrap_or(self.levels.len());
         if j == self.levels.len() {
-            self.levels.push(Level { items: Vec::new(), nodes: Vec::new() });
+            self.levels.push(Level::empty());
         }
         self.scratch.clear();
         self.scratch.append(&mut self.buffer);
         for level in &mut self.levels[..j] {
             self.scratch.append(&mut level.items);
             level.nodes.clear();
+            level.screens.clear();
         }
         // Copied rather than swapped, so that each level keeps a buffer of its own size and
         // a warm forest stops allocating.
@@ -213,6 +271,7 @@ impl<const D: usize> KdForest<D> {
         level.items.extend_from_slice(&self.scratch);
         level.nodes.clear();
         build(&mut level.items, 0, &mut level.nodes);
+        code_leaves(level);
         for (pos, it) in level.items.iter().enumerate() {
             self.loc[it.id as usize] = Loc { level: j as u32, pos: pos as u32 };
         }
@@ -275,9 +334,7 @@ impl<const D: usize> KdForest<D> {
                 }
                 let nd = &level.nodes[node as usize];
                 if nd.left == NONE {
-                    for it in &level.items[nd.start as usize..nd.end as usize] {
-                        v.visit(it);
-                    }
+                    v.visit_leaf(level, nd);
                     continue;
                 }
                 let bl = v.node_bound(&level.nodes[nd.left as usize]);
@@ -339,6 +396,9 @@ impl<const D: usize> KdForest<D> {
             fn visit(&mut self, it: &Item<D>) {
                 consider(self.q, it, &mut self.best);
             }
+            fn visit_leaf(&mut self, level: &Level<D>, nd: &Node<D>) {
+                scan_leaf(self.q, level, nd, &mut self.best);
+            }
         }
         let mut v = Nearest { q, best: start };
         self.walk(&mut v);
@@ -376,9 +436,7 @@ impl<const D: usize> KdForest<D> {
             loop {
                 let nd = &level.nodes[node as usize];
                 if nd.left == NONE {
-                    for it in &level.items[nd.start as usize..nd.end as usize] {
-                        consider(q, it, &mut best);
-                    }
+                    scan_leaf(q, level, nd, &mut best);
                     leaves_left -= 1;
                     break;
                 }
@@ -541,6 +599,106 @@ fn consider<const D: usize>(q: &[f64; D], it: &Item<D>, best: &mut (u32, f64)) {
     let d = s.sqrt();
     if d.total_cmp(&best.1).then(it.id.cmp(&best.0)).is_lt() {
         *best = (it.id, d);
+    }
+}
+
+/// Unit roundoff of `f32`.
+const F32_UNIT: f64 = f32::EPSILON as f64 / 2.0;
+
+/// The screen's threshold for best distance `best` in a leaf: a point whose screened squared
+/// distance ([`scan_leaf`]) exceeds it is farther from the query than `best`, also as
+/// [`dist2`] computes it, so it cannot replace the best point.
+///
+/// With d the exact decoded difference (q − lo) − c · step and d̂ its `f32` evaluation, each
+/// component of d̂ − d is within u (|w| + c · step + |d̂|) of zero (the conversion of w = q − lo,
+/// the product and the difference each round once, u the `f32` unit roundoff), and
+/// |w| ≤ |d| + c · step ≤ |d| + (hi − lo), so ‖d̂ − d‖ ≤ 2u (‖d‖ + width) to first order; the
+/// sum of the D squares rounds by at most a relative (D + 1) u. So a screened value above
+/// T = L² (1 + (D + 4) u), with L = (best · (1 + 10⁻¹²) + radius) (1 + 4u) + 4u · width, gives
+/// ‖d‖ > best · (1 + 10⁻¹²) + radius, hence ‖q − p‖ ≥ ‖d‖ − radius > best · (1 + 10⁻¹²): farther
+/// than `best` by more than [`dist2`]'s own rounding. The doubled factors cover the second-order
+/// terms and the rounding of T itself; T is rounded up into `f32`. A NaN or infinite `best` or
+/// radius gives a threshold nothing exceeds.
+#[inline]
+fn threshold<const D: usize>(best: f64, screen: &LeafScreen<D>) -> f32 {
+    let u = F32_UNIT;
+    let l = (best * (1.0 + 1e-12) + screen.radius) * (1.0 + 4.0 * u) + 4.0 * u * screen.width;
+    let t = l * l * (1.0 + (D as f64 + 4.0) * u);
+    (t * (1.0 + 2.0 * u)) as f32
+}
+
+/// [`consider`]s the points of leaf `nd` of `level` that its screen ([`LeafScreen`]) cannot
+/// rule out; the others are skipped without reading their coordinates. The answer is the one
+/// [`consider`] gives on every point of the leaf, bit for bit.
+#[inline]
+fn scan_leaf<const D: usize>(q: &[f64; D], level: &Level<D>, nd: &Node<D>, best: &mut (u32, f64)) {
+    let screen = &level.screens[nd.right as usize];
+    let acc = screened(q, &nd.lo, screen);
+    // The threshold only falls as the scan goes on: one taken before it is valid for all.
+    let t = threshold(best.1, screen);
+    let items = &level.items[nd.start as usize..nd.end as usize];
+    for (it, &a) in items.iter().zip(&acc) {
+        if a <= t {
+            consider(q, it, best);
+        }
+    }
+}
+
+/// The screened squared distances from `q` to a leaf's points (lanes past the leaf's points
+/// are meaningless), computed dimension by dimension over all points at once.
+#[inline]
+fn screened<const D: usize>(q: &[f64; D], lo: &[f64; D], screen: &LeafScreen<D>) -> [f32; LEAF] {
+    let mut acc = [0.0f32; LEAF];
+    for i in 0..D {
+        let w = (q[i] - lo[i]) as f32;
+        let step = screen.step[i];
+        for (a, &c) in acc.iter_mut().zip(&screen.codes[i]) {
+            let d = w - f32::from(c) * step;
+            *a += d * d;
+        }
+    }
+    acc
+}
+
+/// Codes every leaf's points for its screen ([`LeafScreen`]) and numbers the leaves (in their
+/// `right` field) after [`build`].
+fn code_leaves<const D: usize>(level: &mut Level<D>) {
+    level.screens.clear();
+    for n in 0..level.nodes.len() {
+        if level.nodes[n].left != NONE {
+            continue;
+        }
+        level.nodes[n].right = level.screens.len() as u32;
+        let nd = level.nodes[n];
+        let step: [f32; D] = std::array::from_fn(|i| ((nd.hi[i] - nd.lo[i]) / 255.0) as f32);
+        let mut codes = [[0u8; LEAF]; D];
+        // The largest ‖p − v‖, and the largest coordinate magnitudes, which bound the f64
+        // rounding of computing it: lo + c · step rounds by at most 2⁻⁵³ of its magnitude
+        // (c · step is exact: 8 bits times 24).
+        let mut radius2 = 0.0f64;
+        for (k, it) in level.items[nd.start as usize..nd.end as usize].iter().enumerate() {
+            let mut e2 = 0.0;
+            for i in 0..D {
+                let s = f64::from(step[i]);
+                let c = if s > 0.0 {
+                    ((it.p[i] - nd.lo[i]) / s).round().clamp(0.0, 255.0)
+                } else {
+                    0.0
+                };
+                codes[i][k] = c as u8;
+                let e = it.p[i] - (nd.lo[i] + c * s);
+                e2 += e * e;
+            }
+            radius2 = radius2.max(e2);
+        }
+        let magnitude: [f64; D] = std::array::from_fn(|i| nd.lo[i].abs().max(nd.hi[i].abs()));
+        let magnitude = dist2(&magnitude, &[0.0; D]).sqrt();
+        let width = dist2(&nd.lo, &nd.hi).sqrt();
+        let mut radius = radius2.sqrt() * (1.0 + 1e-12) + magnitude * f64::EPSILON;
+        if !(radius.is_finite() && width.is_finite() && step.iter().all(|s| s.is_finite())) {
+            radius = f64::INFINITY;
+        }
+        level.screens.push(LeafScreen { codes, step, radius, width });
     }
 }
 
@@ -727,6 +885,81 @@ mod tests {
         let p: [f64; 18] = std::array::from_fn(|i| i as f64 * 0.1);
         let (b, e) = (box_dist2(&q, &p, &p), dist2(&p, &q));
         assert!(b < e && (e - b) / e < 1e-11, "{b} vs {e}");
+    }
+
+    /// The leaf screen never skips a point as near as the best so far, as `dist2` computes
+    /// the distance, on point sets that stress its rounding: wide and narrow spreads, large
+    /// offsets against narrow spreads (where the f64 coding error is a fair part of the
+    /// step), columns of one value (steps of zero), and points of coordinates 0 or 255 only,
+    /// which the coding represents exactly (radius ~0, so only the margins for the `f32`
+    /// rounding of the screen keep the bound). And it is not vacuous: with the best
+    /// distance at the nearest point's, it skips almost all of the others. Exact searches
+    /// through it equal brute force.
+    #[test]
+    fn leaf_screen_skips_only_farther_points() {
+        let mut rng = crate::rng::stream(6, "leaf-screen-test", 0);
+        let cases = [(0.0, 1.0), (0.0, 1e-6), (1e6, 1e-3), (-3e3, 7.0), (1e12, 1.0), (1e15, 1.0)];
+        for case in 0..=cases.len() {
+            let n = 64 * 7; // levels of 64, 128 and 256 points
+            let (offset, spread) = cases.get(case).copied().unwrap_or((127.5, 127.5));
+            let pts: Vec<[f64; 18]> = (0..n)
+                .map(|_| {
+                    std::array::from_fn(|i| {
+                        let x = crate::rng::uniform(&mut rng, -1.0, 1.0);
+                        if case == cases.len() {
+                            if x < 0.0 { 0.0 } else { 255.0 }
+                        } else if i == 5 {
+                            offset // one column of a single value
+                        } else {
+                            offset + spread * x
+                        }
+                    })
+                })
+                .collect();
+            let mut f = KdForest::<18>::default();
+            for (i, p) in pts.iter().enumerate() {
+                f.insert(i as u32, *p, 0.0, 0.0);
+            }
+            let (mut checked, mut skipped, mut others) = (0, 0, 0);
+            for _ in 0..40 {
+                let q: [f64; 18] = std::array::from_fn(|_| {
+                    offset + 1.5 * spread * crate::rng::uniform(&mut rng, -1.0, 1.0)
+                });
+                let d: Vec<f64> = pts.iter().map(|p| dist2(p, &q).sqrt()).collect();
+                let nearest = (0..n).min_by(|&a, &b| d[a].total_cmp(&d[b])).unwrap();
+                for level in f.levels.iter().filter(|l| !l.nodes.is_empty()) {
+                    for nd in level.nodes.iter().filter(|nd| nd.left == NONE) {
+                        let screen = &level.screens[nd.right as usize];
+                        let acc = screened(&q, &nd.lo, screen);
+                        let items = &level.items[nd.start as usize..nd.end as usize];
+                        for (it, &a) in items.iter().zip(&acc) {
+                            let own = d[it.id as usize];
+                            assert!(
+                                a <= threshold(own, screen),
+                                "case {case}: point {} skipped at its own distance {own}",
+                                it.id
+                            );
+                            checked += 1;
+                            if it.id as usize != nearest {
+                                others += 1;
+                                skipped += usize::from(a > threshold(d[nearest], screen));
+                            }
+                        }
+                    }
+                }
+                let exact =
+                    f.nearest(&q, (NONE, f64::INFINITY), None, &mut SearchScratch::default());
+                assert_eq!(exact, Some((nearest as u32, d[nearest])), "case {case}");
+            }
+            assert_eq!(checked, 40 * n, "case {case}");
+            // It rules out nearly every point that is not the nearest, down to offsets of 1e12
+            // against a spread of 1; at 1e15 the f64 coordinates themselves are spaced 0.125
+            // apart, the coding's error bound grows accordingly, and only correctness counts.
+            let skip_rate = skipped as f64 / others as f64;
+            if case != 5 {
+                assert!(skip_rate > 0.9, "case {case}: skipped {skip_rate} of the others");
+            }
+        }
     }
 
     proptest! {
