@@ -10,7 +10,7 @@
 //! update); `b` may change after insertion ([`KdForest::set_b`]).
 //!
 //! Every leaf (of 32 points) also keeps its points' coordinates coded in one byte each on a
-//! grid across the leaf's box, with a bound of the coding error ([`LeafScreen`]): the
+//! grid across the leaf's box, with a bound of the coding error (`LeafScreen`): the
 //! nearest-point searches compute distances to the coded points first, 32 at a time in
 //! parallel lanes, and read only the points those cannot rule out (typically under 1 %), so a
 //! leaf scan reads `D` bytes per point instead of `8 D`. The screen is conservative, so the
