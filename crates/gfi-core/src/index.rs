@@ -671,6 +671,13 @@ fn code_leaves<const D: usize>(level: &mut Level<D>) {
         level.nodes[n].right = level.screens.len() as u32;
         let nd = level.nodes[n];
         let step: [f32; D] = std::array::from_fn(|i| ((nd.hi[i] - nd.lo[i]) / 255.0) as f32);
+        // Any codes would do, since the radius is measured on the codes chosen; the nearest
+        // grid step makes it least. `as u8` rounds down and saturates (NaN to 0), so adding ½
+        // rounds to the nearest step within 0..=255 (a zero step codes everything as 0).
+        let scale: [f64; D] = std::array::from_fn(|i| {
+            let s = f64::from(step[i]);
+            if s > 0.0 { 1.0 / s } else { 0.0 }
+        });
         let mut codes = [[0u8; LEAF]; D];
         // The largest ‖p − v‖, and the largest coordinate magnitudes, which bound the f64
         // rounding of computing it: lo + c · step rounds by at most 2⁻⁵³ of its magnitude
@@ -679,14 +686,9 @@ fn code_leaves<const D: usize>(level: &mut Level<D>) {
         for (k, it) in level.items[nd.start as usize..nd.end as usize].iter().enumerate() {
             let mut e2 = 0.0;
             for i in 0..D {
-                let s = f64::from(step[i]);
-                let c = if s > 0.0 {
-                    ((it.p[i] - nd.lo[i]) / s).round().clamp(0.0, 255.0)
-                } else {
-                    0.0
-                };
-                codes[i][k] = c as u8;
-                let e = it.p[i] - (nd.lo[i] + c * s);
+                let c = ((it.p[i] - nd.lo[i]) * scale[i] + 0.5) as u8;
+                codes[i][k] = c;
+                let e = it.p[i] - (nd.lo[i] + f64::from(c) * f64::from(step[i]));
                 e2 += e * e;
             }
             radius2 = radius2.max(e2);
