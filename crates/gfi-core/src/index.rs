@@ -19,7 +19,9 @@
 //! Exact queries are depth-first with the nearer child first and prune on exact lower bounds,
 //! on a fixed-size stack: they never allocate. The budgeted nearest-neighbour search is a
 //! priority search over all trees at once, on a caller-owned heap ([`SearchScratch`]) that is
-//! reused without allocating once grown. Answers of exact queries do not depend on the tree
+//! reused without allocating once grown; its descents read each node's split (axis and the two
+//! children's extents along it, 32 bytes, kept apart from the boxes) and bound the children's
+//! regions by the queued node's box cut by those planes, so a step down loads no boxes. Answers of exact queries do not depend on the tree
 //! shape: every query orders its candidates by (key, id), so ties go to the lower id, whatever
 //! the insertion history; the budgeted search depends on the insertion history only through the
 //! (deterministic) trees. Why not a crate: rstar's R*-tree allocates a heap per nearest-neighbour query and
@@ -83,6 +85,35 @@ fn box_dist2<const D: usize>(q: &[f64; D], lo: &[f64; D], hi: &[f64; D]) -> f64 
     ((acc[0] + acc[1]) + (acc[2] + acc[3])) * (1.0 - 1e-12)
 }
 
+/// The gaps from `q` to the box [lo, hi] per component (zero inside).
+#[inline]
+fn box_gaps<const D: usize>(q: &[f64; D], lo: &[f64; D], hi: &[f64; D]) -> [f64; D] {
+    std::array::from_fn(|i| {
+        let below = lo[i] - q[i];
+        let above = q[i] - hi[i];
+        let m = if below > above { below } else { above };
+        if m > 0.0 { m } else { 0.0 }
+    })
+}
+
+/// [`box_dist2`] from the gaps (the same sums, the same scaling, so the same bound for the gaps
+/// of a box): a lower bound of the squared distance to any point of a region whose gaps from
+/// the query, each computed with one rounding, these are.
+#[inline]
+fn gaps_dist2<const D: usize>(g: &[f64; D]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let whole = D / 4 * 4;
+    for b in (0..whole).step_by(4) {
+        for j in 0..4 {
+            acc[j] += g[b + j] * g[b + j];
+        }
+    }
+    for i in whole..D {
+        acc[i - whole] += g[i] * g[i];
+    }
+    ((acc[0] + acc[1]) + (acc[2] + acc[3])) * (1.0 - 1e-12)
+}
+
 #[derive(Debug, Clone, Copy)]
 struct Item<const D: usize> {
     p: [f64; D],
@@ -109,14 +140,28 @@ struct Node<const D: usize> {
 struct Level<const D: usize> {
     items: Vec<Item<D>>,
     nodes: Vec<Node<D>>,
+    /// One per node, in node order: what a descent needs of a node, in 32 bytes.
+    splits: Vec<Split>,
     /// One per leaf, indexed by the leaf's `right` field.
     screens: Vec<LeafScreen<D>>,
 }
 
 impl<const D: usize> Level<D> {
     fn empty() -> Self {
-        Self { items: Vec::new(), nodes: Vec::new(), screens: Vec::new() }
+        Self { items: Vec::new(), nodes: Vec::new(), splits: Vec::new(), screens: Vec::new() }
     }
+}
+
+/// A node's split, for descents that do not load the children's boxes: the children's points
+/// lie at coordinate `axis` ≤ `left_hi` (left) and ≥ `right_lo` (right). `left` is [`NONE`]
+/// for a leaf.
+#[derive(Debug, Clone, Copy)]
+struct Split {
+    axis: u32,
+    left: u32,
+    right: u32,
+    left_hi: f64,
+    right_lo: f64,
 }
 
 /// The distance screen of a leaf: its points' coordinates coded on a grid of 256 steps across
@@ -227,6 +272,7 @@ impl<const D: usize> KdForest<D> {
             // Halving 64·2^j points down to leaves of 32 makes 2^(j+2) − 1 nodes.
             let nodes = 4usize << j;
             level.nodes.reserve(nodes.saturating_sub(level.nodes.len()));
+            level.splits.reserve(nodes.saturating_sub(level.splits.len()));
             // And 2^(j+1) leaves.
             let leaves = 2usize << j;
             level.screens.reserve(leaves.saturating_sub(level.screens.len()));
@@ -262,6 +308,7 @@ impl<const D: usize> KdForest<D> {
         for level in &mut self.levels[..j] {
             self.scratch.append(&mut level.items);
             level.nodes.clear();
+            level.splits.clear();
             level.screens.clear();
         }
         // Copied rather than swapped, so that each level keeps a buffer of its own size and
@@ -270,7 +317,8 @@ impl<const D: usize> KdForest<D> {
         level.items.clear();
         level.items.extend_from_slice(&self.scratch);
         level.nodes.clear();
-        build(&mut level.items, 0, &mut level.nodes);
+        level.splits.clear();
+        build(&mut level.items, 0, &mut level.nodes, &mut level.splits);
         code_leaves(level);
         for (pos, it) in level.items.iter().enumerate() {
             self.loc[it.id as usize] = Loc { level: j as u32, pos: pos as u32 };
@@ -362,7 +410,9 @@ impl<const D: usize> KdForest<D> {
     ///
     /// With `leaves: Some(b)` the search is best-first over all trees at once (the queued node
     /// of least distance bound next, from the heap in `scratch`, descending from it to a leaf
-    /// along nearer children and queueing the farther ones) and stops after `b` leaves: the
+    /// along nearer children and queueing the farther ones; below the queued node the bounds
+    /// come from its box cut by the split planes, and a leaf is scanned only if its own box
+    /// is no farther than the best point) and stops after scanning `b` leaves: the
     /// answer is then the nearest point seen, never farther than `start`, at a cost of
     /// O(b · leaf size + log² n) whatever the table size. It is the exact answer whenever the
     /// search ends before the budget, in particular whenever the trees hold at most `b` leaves
@@ -431,27 +481,43 @@ impl<const D: usize> KdForest<D> {
                 break; // every node left is farther: the answer is exact
             }
             // Descend to a leaf along the nearer children, queueing the farther ones (the
-            // priority search of Arya and Mount, and of FLANN).
+            // priority search of Arya and Mount, and of FLANN). The popped node's own box gives
+            // the gaps; below it, each child's region is that box cut by the child's side of
+            // the split, so its gaps differ in the split's axis only, and the descent reads 32
+            // bytes per node instead of two children's boxes.
             let level = &self.levels[l as usize];
+            let top = &level.nodes[node as usize];
+            let mut gaps = box_gaps(q, &top.lo, &top.hi);
+            if gaps_dist2(&gaps).sqrt() > best.1 {
+                continue; // its points are tighter than the region it was queued with
+            }
             loop {
-                let nd = &level.nodes[node as usize];
-                if nd.left == NONE {
-                    scan_leaf(q, level, nd, &mut best);
-                    leaves_left -= 1;
+                let sp = level.splits[node as usize];
+                if sp.left == NONE {
+                    let nd = &level.nodes[node as usize];
+                    if box_dist2(q, &nd.lo, &nd.hi).sqrt() <= best.1 {
+                        scan_leaf(q, level, nd, &mut best);
+                        leaves_left -= 1;
+                    }
                     break;
                 }
-                let (a, b) = (&level.nodes[nd.left as usize], &level.nodes[nd.right as usize]);
-                let ba = box_dist2(q, &a.lo, &a.hi).sqrt();
-                let bb = box_dist2(q, &b.lo, &b.hi).sqrt();
-                let ((near, bn), (far, bf)) = if ba <= bb {
-                    ((nd.left, ba), (nd.right, bb))
+                let a = sp.axis as usize;
+                let g = gaps[a];
+                let (gl, gr) = (q[a] - sp.left_hi, sp.right_lo - q[a]);
+                let gl = if gl > g { gl } else { g };
+                let gr = if gr > g { gr } else { g };
+                let ((near, gn), (far, gf)) = if gl <= gr {
+                    ((sp.left, gl), (sp.right, gr))
                 } else {
-                    ((nd.right, bb), (nd.left, ba))
+                    ((sp.right, gr), (sp.left, gl))
                 };
+                gaps[a] = gf;
+                let bf = gaps_dist2(&gaps).sqrt();
                 if bf <= best.1 {
                     heap.push((bf, l, far));
                 }
-                if bn > best.1 {
+                gaps[a] = gn;
+                if gn > g && gaps_dist2(&gaps).sqrt() > best.1 {
                     break;
                 }
                 node = near;
@@ -792,7 +858,12 @@ fn insert_ranked<R: Ranked>(out: &mut Vec<R>, k: usize, x: R) {
 
 /// Builds the subtree over `items` (which start at position `offset` of the level) and
 /// returns its node index.
-fn build<const D: usize>(items: &mut [Item<D>], offset: u32, nodes: &mut Vec<Node<D>>) -> u32 {
+fn build<const D: usize>(
+    items: &mut [Item<D>],
+    offset: u32,
+    nodes: &mut Vec<Node<D>>,
+    splits: &mut Vec<Split>,
+) -> u32 {
     let mut lo = [f64::INFINITY; D];
     let mut hi = [f64::NEG_INFINITY; D];
     let mut min_a = f64::INFINITY;
@@ -808,6 +879,7 @@ fn build<const D: usize>(items: &mut [Item<D>], offset: u32, nodes: &mut Vec<Nod
     let index = nodes.len() as u32;
     let end = offset + items.len() as u32;
     nodes.push(Node { lo, hi, min_a, max_b, start: offset, end, left: NONE, right: NONE });
+    splits.push(Split { axis: 0, left: NONE, right: NONE, left_hi: 0.0, right_lo: 0.0 });
     if items.len() > LEAF {
         let mut axis = 0;
         for k in 1..D {
@@ -820,8 +892,15 @@ fn build<const D: usize>(items: &mut [Item<D>], offset: u32, nodes: &mut Vec<Nod
             x.p[axis].total_cmp(&y.p[axis]).then(x.id.cmp(&y.id))
         });
         let (l, r) = items.split_at_mut(mid);
-        let left = build(l, offset, nodes);
-        let right = build(r, offset + mid as u32, nodes);
+        let left = build(l, offset, nodes, splits);
+        let right = build(r, offset + mid as u32, nodes, splits);
+        splits[index as usize] = Split {
+            axis: axis as u32,
+            left,
+            right,
+            left_hi: nodes[left as usize].hi[axis],
+            right_lo: nodes[right as usize].lo[axis],
+        };
         let n = &mut nodes[index as usize];
         n.left = left;
         n.right = right;

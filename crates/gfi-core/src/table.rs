@@ -431,11 +431,12 @@ mod budget_tests {
     }
 
     /// On a larger table the budgeted answer is never nearer than the exact one nor farther
-    /// than the hint, and it is the exact one for most queries: measured 2026-12-14 at 20 000
-    /// entries and the default 32 leaves, 99.75 % of local-modification queries and 93.25 % of
-    /// queries from a far hint (mean distance ratio 1.0052); 16 leaves: 98.5 % and 78 %, 64
-    /// leaves: 100 % and 98.5 %. (A first version, depth-first with 32 leaves in each tree,
-    /// had 99.5 % and 77 % at a higher cost.)
+    /// than the hint, and it is the exact one for most queries: measured 2026-12-15 at 20 000
+    /// entries and the default 32 leaves, 99.75 % of local-modification queries and 93.5 % of
+    /// queries from a far hint (mean distance ratio 1.0046); 16 leaves: 98.75 % and 78.5 %, 64
+    /// leaves: 100 % and 98.5 %. (Descending on children's boxes instead of split planes:
+    /// 99.75 % and 93.25 %, ratio 1.0052; a first version, depth-first with 32 leaves in each
+    /// tree, had 99.5 % and 77 % at a higher cost.)
     #[test]
     fn budgeted_search_bounds_and_recall() {
         let t = random_fill(20_000);
