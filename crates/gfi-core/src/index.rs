@@ -466,18 +466,22 @@ impl<const D: usize> KdForest<D> {
         for it in &self.buffer {
             consider(q, it, &mut best);
         }
+        // Bounds are compared squared, against the best distance squared: a squared bound
+        // above fl(best²) proves the distance above `best` as `consider` computes it, since
+        // the bound's margin of 10⁻¹² exceeds the rounding of both squares and of the root.
+        let mut best2 = best.1 * best.1;
         heap.items.clear();
         for (l, level) in self.levels.iter().enumerate() {
             if let Some(root) = level.nodes.first() {
-                let bound = box_dist2(q, &root.lo, &root.hi).sqrt();
-                if bound <= best.1 {
-                    heap.push((bound, l as u32, 0));
+                let bound2 = box_dist2(q, &root.lo, &root.hi);
+                if bound2 <= best2 {
+                    heap.push((bound2, l as u32, 0));
                 }
             }
         }
         let mut leaves_left = budget;
-        while let Some((bound, l, mut node)) = heap.pop() {
-            if bound > best.1 {
+        while let Some((bound2, l, mut node)) = heap.pop() {
+            if bound2 > best2 {
                 break; // every node left is farther: the answer is exact
             }
             // Descend to a leaf along the nearer children, queueing the farther ones (the
@@ -488,15 +492,16 @@ impl<const D: usize> KdForest<D> {
             let level = &self.levels[l as usize];
             let top = &level.nodes[node as usize];
             let mut gaps = box_gaps(q, &top.lo, &top.hi);
-            if gaps_dist2(&gaps).sqrt() > best.1 {
+            if gaps_dist2(&gaps) > best2 {
                 continue; // its points are tighter than the region it was queued with
             }
             loop {
                 let sp = level.splits[node as usize];
                 if sp.left == NONE {
                     let nd = &level.nodes[node as usize];
-                    if box_dist2(q, &nd.lo, &nd.hi).sqrt() <= best.1 {
+                    if box_dist2(q, &nd.lo, &nd.hi) <= best2 {
                         scan_leaf(q, level, nd, &mut best);
+                        best2 = best.1 * best.1;
                         leaves_left -= 1;
                     }
                     break;
@@ -512,12 +517,12 @@ impl<const D: usize> KdForest<D> {
                     ((sp.right, gr), (sp.left, gl))
                 };
                 gaps[a] = gf;
-                let bf = gaps_dist2(&gaps).sqrt();
-                if bf <= best.1 {
-                    heap.push((bf, l, far));
+                let bf2 = gaps_dist2(&gaps);
+                if bf2 <= best2 {
+                    heap.push((bf2, l, far));
                 }
                 gaps[a] = gn;
-                if gn > g && gaps_dist2(&gaps).sqrt() > best.1 {
+                if gn > g && gaps_dist2(&gaps) > best2 {
                     break;
                 }
                 node = near;
