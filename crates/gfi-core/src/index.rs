@@ -192,7 +192,8 @@ struct Loc {
 }
 
 /// What a query does at nodes and points. `node_bound` is a lower bound of the query's key over
-/// every point below a node; nodes whose bound exceeds `limit` are skipped.
+/// every point below a node (or of a monotone function of it, compared with the same function
+/// of the limit, such as the squared distance); nodes whose bound exceeds `limit` are skipped.
 trait Visitor<const D: usize> {
     fn node_bound(&self, node: &Node<D>) -> f64;
     fn limit(&self) -> f64;
@@ -437,11 +438,12 @@ impl<const D: usize> KdForest<D> {
             best: (u32, f64),
         }
         impl<const D: usize> Visitor<D> for Nearest<'_, D> {
+            // Squared, as in the budgeted search (see there why that prunes no nearer point).
             fn node_bound(&self, n: &Node<D>) -> f64 {
-                box_dist2(self.q, &n.lo, &n.hi).sqrt()
+                box_dist2(self.q, &n.lo, &n.hi)
             }
             fn limit(&self) -> f64 {
-                self.best.1
+                self.best.1 * self.best.1
             }
             fn visit(&mut self, it: &Item<D>) {
                 consider(self.q, it, &mut self.best);
@@ -544,11 +546,16 @@ impl<const D: usize> KdForest<D> {
             out: &'o mut Vec<(f64, u32)>,
         }
         impl<const D: usize> Visitor<D> for Knn<'_, '_, D> {
+            // Squared, as in the budgeted nearest-point search.
             fn node_bound(&self, n: &Node<D>) -> f64 {
-                box_dist2(self.q, &n.lo, &n.hi).sqrt()
+                box_dist2(self.q, &n.lo, &n.hi)
             }
             fn limit(&self) -> f64 {
-                if self.out.len() == self.k { self.out[self.k - 1].0 } else { f64::INFINITY }
+                if self.out.len() == self.k {
+                    self.out[self.k - 1].0 * self.out[self.k - 1].0
+                } else {
+                    f64::INFINITY
+                }
             }
             fn visit(&mut self, it: &Item<D>) {
                 if it.id == self.skip {
