@@ -494,7 +494,8 @@ impl<const D: usize> KdForest<D> {
             let level = &self.levels[l as usize];
             let top = &level.nodes[node as usize];
             let mut gaps = box_gaps(q, &top.lo, &top.hi);
-            if gaps_dist2(&gaps) > best2 {
+            let mut here2 = gaps_dist2(&gaps);
+            if here2 > best2 {
                 continue; // its points are tighter than the region it was queued with
             }
             loop {
@@ -518,15 +519,22 @@ impl<const D: usize> KdForest<D> {
                 } else {
                     ((sp.right, gr), (sp.left, gl))
                 };
-                gaps[a] = gf;
-                let bf2 = gaps_dist2(&gaps);
+                // A child's squared bound differs from its parent's in one term. The change is
+                // scaled like the whole sum in `gaps_dist2`, so the bound keeps its relative
+                // margin of 10⁻¹² below the distance (the difference of two squares rounds by
+                // at most 2⁻⁵³ of the larger, which is part of the sum).
+                let g2 = g * g;
+                let bf2 = here2 + (gf * gf - g2) * (1.0 - 1e-12);
                 if bf2 <= best2 {
                     heap.push((bf2, l, far));
                 }
-                gaps[a] = gn;
-                if gn > g && gaps_dist2(&gaps) > best2 {
-                    break;
+                if gn > g {
+                    here2 += (gn * gn - g2) * (1.0 - 1e-12);
+                    if here2 > best2 {
+                        break;
+                    }
                 }
+                gaps[a] = gn;
                 node = near;
             }
             if leaves_left == 0 {
