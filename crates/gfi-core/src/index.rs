@@ -412,8 +412,7 @@ impl<const D: usize> KdForest<D> {
     /// With `leaves: Some(b)` the search is best-first over all trees at once (the queued node
     /// of least distance bound next, from the heap in `scratch`, descending from it to a leaf
     /// along nearer children and queueing the farther ones; below the queued node the bounds
-    /// come from its box cut by the split planes, and a leaf is scanned only if its own box
-    /// is no farther than the best point) and stops after scanning `b` leaves: the
+    /// come from its box cut by the split planes) and stops after scanning `b` leaves: the
     /// answer is then the nearest point seen, never farther than `start`, at a cost of
     /// O(b · leaf size + log² n) whatever the table size. It is the exact answer whenever the
     /// search ends before the budget, in particular whenever the trees hold at most `b` leaves
@@ -502,11 +501,11 @@ impl<const D: usize> KdForest<D> {
                 let sp = level.splits[node as usize];
                 if sp.left == NONE {
                     let nd = &level.nodes[node as usize];
-                    if box_dist2(q, &nd.lo, &nd.hi) <= best2 {
-                        scan_leaf(q, level, nd, &mut best);
-                        best2 = best.1 * best.1;
-                        leaves_left -= 1;
-                    }
+                    // (Checking the leaf's own box first pruned next to nothing: a leaf reached
+                    // this way is rarely farther than the best point in 12–18 dimensions.)
+                    scan_leaf(q, level, nd, &mut best);
+                    best2 = best.1 * best.1;
+                    leaves_left -= 1;
                     break;
                 }
                 let a = sp.axis as usize;
