@@ -1062,6 +1062,55 @@ mod tests {
         }
     }
 
+    /// With room for every leaf, the budgeted search is exact: its bounds (boxes cut by split
+    /// planes, squared, updated one term per step) never exceed the distance of a point below
+    /// them, or it would stop early or drop a subtree. Points in 2, 3 and 18 dimensions (in few
+    /// dimensions the bounds prune most of the trees, so an overestimate shows), at several
+    /// scales and offsets, with a run of duplicates; every query against brute force.
+    #[test]
+    fn budgeted_search_with_room_for_every_leaf_is_exact() {
+        fn check<const D: usize>(seed: u64, n: usize, offset: f64, spread: f64, lattice: bool) {
+            let mut rng = crate::rng::stream(seed, "budget-exact-test", D as u64);
+            let pts: Vec<[f64; D]> = (0..n)
+                .map(|k| {
+                    if k % 50 < 5 {
+                        return [offset; D]; // duplicates
+                    }
+                    std::array::from_fn(|_| {
+                        let x = crate::rng::uniform(&mut rng, -1.0, 1.0);
+                        // On a lattice of 9 values children's extents leave gaps that queries
+                        // fall into.
+                        offset + spread * if lattice { (x * 4.5).floor() / 4.0 } else { x }
+                    })
+                })
+                .collect();
+            let mut f = KdForest::<D>::default();
+            for (i, p) in pts.iter().enumerate() {
+                f.insert(i as u32, *p, 0.0, 0.0);
+            }
+            let mut scratch = SearchScratch::default();
+            for _ in 0..200 {
+                let q: [f64; D] = std::array::from_fn(|_| {
+                    offset + 1.2 * spread * crate::rng::uniform(&mut rng, -1.0, 1.0)
+                });
+                let want = (0..n)
+                    .map(|i| (dist2(&pts[i], &q).sqrt(), i as u32))
+                    .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
+                    .unwrap();
+                let got = f.nearest(&q, (NONE, f64::INFINITY), Some(n), &mut scratch);
+                assert_eq!(got, Some((want.1, want.0)), "D = {D}, offset {offset}");
+            }
+        }
+        for (offset, spread) in [(0.0, 1.0), (0.0, 1e-6), (1e6, 1e-3), (-3e3, 7.0)] {
+            for lattice in [false, true] {
+                // Several levels and a part-filled buffer.
+                check::<2>(7, 64 * 47 + 17, offset, spread, lattice);
+                check::<3>(8, 64 * 47 + 17, offset, spread, lattice);
+                check::<18>(9, 64 * 23 + 17, offset, spread, lattice);
+            }
+        }
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(48))]
 
