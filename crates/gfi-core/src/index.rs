@@ -178,6 +178,11 @@ struct LeafScreen<const D: usize> {
     /// runs over the points in parallel lanes).
     codes: [[u8; LEAF]; D],
     step: [f32; D],
+    /// The leaf's box's low corner (the grid's origin), its first item and its number of
+    /// points: a scan needs nothing of the leaf's node.
+    origin: [f64; D],
+    start: u32,
+    len: u32,
     /// Upper bound of ‖p − v‖ over the leaf's points; +∞ turns the screen off (a leaf with
     /// coordinates too large for `f32` steps).
     radius: f64,
@@ -448,7 +453,7 @@ impl<const D: usize> KdForest<D> {
                 consider(self.q, it, &mut self.best);
             }
             fn visit_leaf(&mut self, level: &Level<D>, nd: &Node<D>) {
-                scan_leaf(self.q, level, nd, &mut self.best);
+                scan_leaf(self.q, level, nd.right, &mut self.best);
             }
         }
         let mut v = Nearest { q, best: start };
@@ -500,10 +505,9 @@ impl<const D: usize> KdForest<D> {
             loop {
                 let sp = level.splits[node as usize];
                 if sp.left == NONE {
-                    let nd = &level.nodes[node as usize];
                     // (Checking the leaf's own box first pruned next to nothing: a leaf reached
                     // this way is rarely farther than the best point in 12–18 dimensions.)
-                    scan_leaf(q, level, nd, &mut best);
+                    scan_leaf(q, level, sp.right, &mut best);
                     best2 = best.1 * best.1;
                     leaves_left -= 1;
                     break;
@@ -712,16 +716,17 @@ fn threshold<const D: usize>(best: f64, screen: &LeafScreen<D>) -> f32 {
     (t * (1.0 + 2.0 * u)) as f32
 }
 
-/// [`consider`]s the points of leaf `nd` of `level` that its screen ([`LeafScreen`]) cannot
-/// rule out; the others are skipped without reading their coordinates. The answer is the one
-/// [`consider`] gives on every point of the leaf, bit for bit.
+/// [`consider`]s the points of leaf number `leaf` of `level` that its screen ([`LeafScreen`])
+/// cannot rule out; the others are skipped without reading their coordinates. The answer is
+/// the one [`consider`] gives on every point of the leaf, bit for bit.
 #[inline]
-fn scan_leaf<const D: usize>(q: &[f64; D], level: &Level<D>, nd: &Node<D>, best: &mut (u32, f64)) {
-    let screen = &level.screens[nd.right as usize];
-    let acc = screened(q, &nd.lo, screen);
+fn scan_leaf<const D: usize>(q: &[f64; D], level: &Level<D>, leaf: u32, best: &mut (u32, f64)) {
+    let screen = &level.screens[leaf as usize];
+    let acc = screened(q, &screen.origin, screen);
     // The threshold only falls as the scan goes on: one taken before it is valid for all.
     let t = threshold(best.1, screen);
-    let items = &level.items[nd.start as usize..nd.end as usize];
+    let start = screen.start as usize;
+    let items = &level.items[start..start + screen.len as usize];
     for (it, &a) in items.iter().zip(&acc) {
         if a <= t {
             consider(q, it, best);
@@ -754,6 +759,7 @@ fn code_leaves<const D: usize>(level: &mut Level<D>) {
             continue;
         }
         level.nodes[n].right = level.screens.len() as u32;
+        level.splits[n].right = level.screens.len() as u32;
         let nd = level.nodes[n];
         let step: [f32; D] = std::array::from_fn(|i| ((nd.hi[i] - nd.lo[i]) / 255.0) as f32);
         // Any codes would do, since the radius is measured on the codes chosen; the nearest
@@ -785,7 +791,15 @@ fn code_leaves<const D: usize>(level: &mut Level<D>) {
         if !(radius.is_finite() && width.is_finite() && step.iter().all(|s| s.is_finite())) {
             radius = f64::INFINITY;
         }
-        level.screens.push(LeafScreen { codes, step, radius, width });
+        level.screens.push(LeafScreen {
+            codes,
+            step,
+            origin: nd.lo,
+            start: nd.start,
+            len: nd.end - nd.start,
+            radius,
+            width,
+        });
     }
 }
 
@@ -1030,7 +1044,7 @@ mod tests {
                 for level in f.levels.iter().filter(|l| !l.nodes.is_empty()) {
                     for nd in level.nodes.iter().filter(|nd| nd.left == NONE) {
                         let screen = &level.screens[nd.right as usize];
-                        let acc = screened(&q, &nd.lo, screen);
+                        let acc = screened(&q, &screen.origin, screen);
                         let items = &level.items[nd.start as usize..nd.end as usize];
                         for (it, &a) in items.iter().zip(&acc) {
                             let own = d[it.id as usize];
