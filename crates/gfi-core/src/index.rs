@@ -324,6 +324,12 @@ impl<const D: usize> KdForest<D> {
         level.items.extend_from_slice(&self.scratch);
         level.nodes.clear();
         level.splits.clear();
+        // Sized once, not doubled up while building: 64·2^j points halve into 2^(j+1) leaves
+        // of 32 and one fewer inner nodes.
+        let leaves = 2usize << j;
+        level.nodes.reserve(2 * leaves - 1);
+        level.splits.reserve(2 * leaves - 1);
+        level.screens.reserve(leaves);
         build(&mut level.items, 0, &mut level.nodes, &mut level.splits);
         code_leaves(level);
         for (pos, it) in level.items.iter().enumerate() {

@@ -59,7 +59,9 @@ fn allocations_per_iteration_stay_within_the_measured_bounds() {
         per_iteration.push(n as f64 / 100.0);
     }
     let [small, large] = [per_iteration[0], per_iteration[1]];
-    // Measured 2026-12-14: 0.20 and 0.26 (32.2 and 46.8 with the rstar indices before).
+    // Measured 2026-12-15: 0.20 and 0.20 (on 2026-12-14, before the leaf screens and split
+    // records and with the index's vectors doubled while building, 0.20 and 0.26; 32.2 and
+    // 46.8 with the rstar indices before that).
     assert!(small < 0.5, "allocations per iteration at 200 entries: {per_iteration:?}");
     assert!(large < 0.5, "allocations per iteration at 2000 entries: {per_iteration:?}");
 
