@@ -35,6 +35,13 @@ const LEAF: usize = 32;
 const BUFFER: usize = 64;
 /// Depth limit of the explicit stacks (a balanced tree of 2^32 points is ~30 deep).
 const MAX_DEPTH: usize = 64;
+/// The leaves and nodes of level j's tree: `BUFFER · 2^j` points halve into leaves of
+/// `LEAF`, with one fewer inner nodes than leaves.
+const fn level_shape(j: usize) -> (usize, usize) {
+    let leaves = (BUFFER << j) / LEAF;
+    (leaves, 2 * leaves - 1)
+}
+
 /// "No id": the `start` of a search with no known point.
 pub const NONE: u32 = u32::MAX;
 /// `Loc::level` of a point in the buffer.
@@ -63,26 +70,7 @@ pub(crate) fn dist2<const D: usize>(a: &[f64; D], b: &[f64; D]) -> f64 {
 /// is at most the exact point sum, so the scaled sum stays below `dist2` for any D < 10³.
 #[inline]
 fn box_dist2<const D: usize>(q: &[f64; D], lo: &[f64; D], hi: &[f64; D]) -> f64 {
-    #[inline(always)]
-    fn gap2(q: f64, lo: f64, hi: f64) -> f64 {
-        let below = lo - q;
-        let above = q - hi;
-        let m = if below > above { below } else { above };
-        let g = if m > 0.0 { m } else { 0.0 };
-        g * g
-    }
-    // Component i goes to sum i mod 4, in blocks of four whose sums stay in registers.
-    let mut acc = [0.0f64; 4];
-    let whole = D / 4 * 4;
-    for b in (0..whole).step_by(4) {
-        for j in 0..4 {
-            acc[j] += gap2(q[b + j], lo[b + j], hi[b + j]);
-        }
-    }
-    for i in whole..D {
-        acc[i - whole] += gap2(q[i], lo[i], hi[i]);
-    }
-    ((acc[0] + acc[1]) + (acc[2] + acc[3])) * (1.0 - 1e-12)
+    gaps_dist2(&box_gaps(q, lo, hi))
 }
 
 /// The gaps from `q` to the box [lo, hi] per component (zero inside).
@@ -96,11 +84,12 @@ fn box_gaps<const D: usize>(q: &[f64; D], lo: &[f64; D], hi: &[f64; D]) -> [f64;
     })
 }
 
-/// [`box_dist2`] from the gaps (the same sums, the same scaling, so the same bound for the gaps
-/// of a box): a lower bound of the squared distance to any point of a region whose gaps from
-/// the query, each computed with one rounding, these are.
+/// The scaled sum of squared gaps behind [`box_dist2`]: a lower bound of the squared distance
+/// to any point of a region whose gaps from the query, each computed with one rounding, these
+/// are (a box, or a box cut by split planes).
 #[inline]
 fn gaps_dist2<const D: usize>(g: &[f64; D]) -> f64 {
+    // Component i goes to sum i mod 4, in blocks of four whose sums stay in registers.
     let mut acc = [0.0f64; 4];
     let whole = D / 4 * 4;
     for b in (0..whole).step_by(4) {
@@ -153,8 +142,8 @@ impl<const D: usize> Level<D> {
 }
 
 /// A node's split, for descents that do not load the children's boxes: the children's points
-/// lie at coordinate `axis` ≤ `left_hi` (left) and ≥ `right_lo` (right). `left` is [`NONE`]
-/// for a leaf.
+/// lie at coordinate `axis` ≤ `left_hi` (left) and ≥ `right_lo` (right). For a leaf `left`
+/// is [`NONE`] and `right` the index of its screen.
 #[derive(Debug, Clone, Copy)]
 struct Split {
     axis: u32,
@@ -275,12 +264,9 @@ impl<const D: usize> KdForest<D> {
         for (j, level) in self.levels.iter_mut().enumerate().take(top + 1) {
             let size = BUFFER << j;
             level.items.reserve(size.saturating_sub(level.items.len()));
-            // Halving 64·2^j points down to leaves of 32 makes 2^(j+2) − 1 nodes.
-            let nodes = 4usize << j;
+            let (leaves, nodes) = level_shape(j);
             level.nodes.reserve(nodes.saturating_sub(level.nodes.len()));
             level.splits.reserve(nodes.saturating_sub(level.splits.len()));
-            // And 2^(j+1) leaves.
-            let leaves = 2usize << j;
             level.screens.reserve(leaves.saturating_sub(level.screens.len()));
         }
         self.scratch.reserve((BUFFER << top).saturating_sub(self.scratch.len()));
@@ -324,11 +310,10 @@ impl<const D: usize> KdForest<D> {
         level.items.extend_from_slice(&self.scratch);
         level.nodes.clear();
         level.splits.clear();
-        // Sized once, not doubled up while building: 64·2^j points halve into 2^(j+1) leaves
-        // of 32 and one fewer inner nodes.
-        let leaves = 2usize << j;
-        level.nodes.reserve(2 * leaves - 1);
-        level.splits.reserve(2 * leaves - 1);
+        // Sized once, not doubled up while building.
+        let (leaves, nodes) = level_shape(j);
+        level.nodes.reserve(nodes);
+        level.splits.reserve(nodes);
         level.screens.reserve(leaves);
         build(&mut level.items, 0, &mut level.nodes, &mut level.splits);
         code_leaves(level);
