@@ -120,7 +120,7 @@ struct Node<const D: usize> {
     /// Items `start..end` of the level.
     start: u32,
     end: u32,
-    /// Children (`NONE` for a leaf).
+    /// Children; for a leaf `left` is `NONE` and `right` the index of its screen.
     left: u32,
     right: u32,
 }
