@@ -713,7 +713,7 @@ fn threshold<const D: usize>(best: f64, screen: &LeafScreen<D>) -> f32 {
 #[inline]
 fn scan_leaf<const D: usize>(q: &[f64; D], level: &Level<D>, leaf: u32, best: &mut (u32, f64)) {
     let screen = &level.screens[leaf as usize];
-    let acc = screened(q, &screen.origin, screen);
+    let acc = screened(q, screen);
     // The threshold only falls as the scan goes on: one taken before it is valid for all.
     let t = threshold(best.1, screen);
     let start = screen.start as usize;
@@ -728,10 +728,10 @@ fn scan_leaf<const D: usize>(q: &[f64; D], level: &Level<D>, leaf: u32, best: &m
 /// The screened squared distances from `q` to a leaf's points (lanes past the leaf's points
 /// are meaningless), computed dimension by dimension over all points at once.
 #[inline]
-fn screened<const D: usize>(q: &[f64; D], lo: &[f64; D], screen: &LeafScreen<D>) -> [f32; LEAF] {
+fn screened<const D: usize>(q: &[f64; D], screen: &LeafScreen<D>) -> [f32; LEAF] {
     let mut acc = [0.0f32; LEAF];
     for i in 0..D {
-        let w = (q[i] - lo[i]) as f32;
+        let w = (q[i] - screen.origin[i]) as f32;
         let step = screen.step[i];
         for (a, &c) in acc.iter_mut().zip(&screen.codes[i]) {
             let d = w - f32::from(c) * step;
@@ -741,8 +741,8 @@ fn screened<const D: usize>(q: &[f64; D], lo: &[f64; D], screen: &LeafScreen<D>)
     acc
 }
 
-/// Codes every leaf's points for its screen ([`LeafScreen`]) and numbers the leaves (in their
-/// `right` field) after [`build`].
+/// Codes every leaf's points for its screen ([`LeafScreen`]) after [`build`], and numbers the
+/// leaves (in the `right` field of their node and of their split record).
 fn code_leaves<const D: usize>(level: &mut Level<D>) {
     level.screens.clear();
     for n in 0..level.nodes.len() {
@@ -1035,7 +1035,7 @@ mod tests {
                 for level in f.levels.iter().filter(|l| !l.nodes.is_empty()) {
                     for nd in level.nodes.iter().filter(|nd| nd.left == NONE) {
                         let screen = &level.screens[nd.right as usize];
-                        let acc = screened(&q, &screen.origin, screen);
+                        let acc = screened(&q, screen);
                         let items = &level.items[nd.start as usize..nd.end as usize];
                         for (it, &a) in items.iter().zip(&acc) {
                             let own = d[it.id as usize];
