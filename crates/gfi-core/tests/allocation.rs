@@ -2,40 +2,15 @@
 //! penalty search, the neighbour searches of the screen and of the goodness update) run on
 //! fixed-size stacks and reused buffers and allocate nothing; what remains is the table's own
 //! growth (the entry list and the index's levels doubling), a fraction of an allocation per
-//! iteration. One test in this file, so no other test thread allocates while it counts.
-#![allow(unsafe_code)] // a GlobalAlloc impl is unsafe by definition; it only forwards to System.
+//! iteration. Counts are per thread (the shared `alloc-count` crate), so other tests cannot disturb them.
 
 mod common;
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use common::Linear;
 use gfi_core::{GfiConfig, Learner, LearnerConfig, Method, Plant, Region};
 
-struct Counting;
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-
-// SAFETY: every call forwards unchanged to the system allocator.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: alloc_count::Counting = alloc_count::Counting;
 
 #[test]
 fn allocations_per_iteration_stay_within_the_measured_bounds() {
@@ -53,9 +28,9 @@ fn allocations_per_iteration_stay_within_the_measured_bounds() {
     let mut per_iteration = Vec::new();
     for size in [200u64, 2000] {
         l.run(&mut p, size - l.iteration()).unwrap();
-        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        let before = alloc_count::thread_allocations();
         l.run(&mut p, 100).unwrap();
-        let n = ALLOCATIONS.load(Ordering::SeqCst) - before;
+        let n = alloc_count::thread_allocations() - before;
         per_iteration.push(n as f64 / 100.0);
     }
     let [small, large] = [per_iteration[0], per_iteration[1]];
@@ -67,18 +42,18 @@ fn allocations_per_iteration_stay_within_the_measured_bounds() {
 
     // After `reserve`, iterations allocate nothing at all.
     l.reserve(300);
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = alloc_count::thread_allocations();
     l.run(&mut p, 300).unwrap();
-    assert_eq!(ALLOCATIONS.load(Ordering::SeqCst) - before, 0, "300 reserved GFI iterations");
+    assert_eq!(alloc_count::thread_allocations() - before, 0, "300 reserved GFI iterations");
 
     // The best-entry search allocates nothing once its output buffer has its size.
     let mut out = Vec::with_capacity(32);
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = alloc_count::thread_allocations();
     for i in 0..1000 {
         let goal = [i as f64 * 2.5];
         gfi_core::query::best_entries(l.table(), &goal, &l.config().penalty, 32, &mut out);
         std::hint::black_box(&out);
     }
-    assert_eq!(ALLOCATIONS.load(Ordering::SeqCst) - before, 0, "best_entries allocated");
+    assert_eq!(alloc_count::thread_allocations() - before, 0, "best_entries allocated");
     std::hint::black_box(per_iteration);
 }

@@ -2,13 +2,9 @@
 //! runtime-sized states allocate nothing after the solver is built, Newton on fixed sizes
 //! allocates nothing.
 //!
-//! This file holds one test only, so no other test thread allocates while it counts.
+//! Counts are per thread (the shared `alloc-count` crate), so other tests cannot disturb them.
 // Bitwise comparisons against oracle values are the point of these tests.
 #![allow(clippy::float_cmp, clippy::excessive_precision)]
-#![allow(unsafe_code)] // a GlobalAlloc impl is unsafe by definition; it only forwards to System.
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use gfi_ode::newton::{self, FnSystemWithJacobian};
 use gfi_ode::{
@@ -17,35 +13,10 @@ use gfi_ode::{
 };
 use nalgebra::{SMatrix, SVector};
 
-struct Counting;
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-
-// SAFETY: every call forwards unchanged to the system allocator.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: alloc_count::Counting = alloc_count::Counting;
 
-fn count<R>(f: impl FnOnce() -> R) -> (R, u64) {
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
-    let r = f();
-    (r, ALLOCATIONS.load(Ordering::SeqCst) - before)
-}
+use alloc_count::count;
 
 fn lorenz96<const N: usize>(_t: f64, x: &[f64], d: &mut [f64]) {
     for i in 0..N {

@@ -1,36 +1,12 @@
 //! A counting global allocator: evaluating a schedule and the forward kinematics allocates
-//! nothing. One test in this file, so no other test thread allocates while it counts.
-#![allow(unsafe_code)] // a GlobalAlloc impl is unsafe by definition; it only forwards to System.
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicU64, Ordering};
+//! nothing. Counts are per thread (the shared `alloc-count` crate).
 
 use puma_rccl::{Interpolation, PlanarArm, VelocitySchedule, puma560, puma760};
 
-struct Counting;
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-
-// SAFETY: every call forwards unchanged to the system allocator.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: alloc_count::Counting = alloc_count::Counting;
 
-fn count<R>(f: impl FnOnce() -> R) -> (R, u64) {
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
-    let r = f();
-    (r, ALLOCATIONS.load(Ordering::SeqCst) - before)
-}
+use alloc_count::count;
 
 #[test]
 fn evaluation_does_not_allocate() {
