@@ -103,4 +103,78 @@ mod tests {
         assert!(readme.contains("cargo test --workspace"));
         assert!(ci.contains("cargo test --workspace"));
     }
+
+    /// Every number literal of a JSON text, in document order (outside strings).
+    fn json_number_literals(text: &str) -> Vec<&str> {
+        let bytes = text.as_bytes();
+        let (mut out, mut i, mut in_string) = (Vec::new(), 0, false);
+        while i < bytes.len() {
+            let b = bytes[i];
+            if in_string {
+                match b {
+                    b'\\' => i += 1,
+                    b'"' => in_string = false,
+                    _ => {}
+                }
+                i += 1;
+            } else if b == b'"' {
+                in_string = true;
+                i += 1;
+            } else if b == b'-' || b.is_ascii_digit() {
+                let start = i;
+                while i < bytes.len()
+                    && matches!(bytes[i], b'0'..=b'9' | b'-' | b'+' | b'.' | b'e' | b'E')
+                {
+                    i += 1;
+                }
+                out.push(&text[start..i]);
+            } else {
+                i += 1;
+            }
+        }
+        out
+    }
+
+    fn json_numbers(v: &serde_json::Value, out: &mut Vec<f64>) {
+        match v {
+            serde_json::Value::Number(n) => out.push(n.as_f64().expect("finite")),
+            serde_json::Value::Array(a) => a.iter().for_each(|x| json_numbers(x, out)),
+            serde_json::Value::Object(o) => o.values().for_each(|x| json_numbers(x, out)),
+            _ => {}
+        }
+    }
+
+    /// The oracle tests compare bits, so the JSON reader must turn each decimal into the
+    /// nearest double, as Rust's own `str::parse` does. serde_json does that only with its
+    /// `float_roundtrip` feature (without it 31 numbers of `ode_oracle.json` and 103 of
+    /// `puma_fk_oracle.json` read one ulp off); this check fails if the feature is dropped.
+    #[test]
+    fn oracle_numbers_parse_to_the_nearest_double() {
+        let dir = workspace_root().join("fixtures");
+        let mut checked = 0;
+        for e in fs::read_dir(&dir).unwrap().flatten() {
+            let p = e.path();
+            if p.extension().is_none_or(|x| x != "json") {
+                continue;
+            }
+            let text = fs::read_to_string(&p).unwrap();
+            // serde_json's map keeps document order only with `preserve_order`; compare as
+            // multisets of bit patterns instead.
+            let value: serde_json::Value = serde_json::from_str(&text).unwrap();
+            let mut parsed = Vec::new();
+            json_numbers(&value, &mut parsed);
+            let mut exact: Vec<u64> = json_number_literals(&text)
+                .iter()
+                .map(|s| s.parse::<f64>().unwrap().to_bits())
+                .collect();
+            let mut got: Vec<u64> = parsed.iter().map(|x| x.to_bits()).collect();
+            exact.sort_unstable();
+            got.sort_unstable();
+            assert_eq!(got.len(), exact.len(), "{}: number count", p.display());
+            let off = got.iter().zip(&exact).filter(|(a, b)| a != b).count();
+            assert_eq!(off, 0, "{}: {off} numbers parse to another double", p.display());
+            checked += got.len();
+        }
+        assert!(checked > 2000, "only {checked} numbers checked");
+    }
 }
