@@ -17,6 +17,10 @@ tasks:
   regress            the quick Table 2 against fixtures/table2_quick.json (stated tolerances)
   bless              rewrites fixtures/table2_quick.json from a quick run (the only writer)
   ci                 what .ci/run runs: fmt check, clippy -D warnings, tests, regress
+  fuzz [--seconds N] [--target T]
+                     libFuzzer on the learner-state decoder (fuzz/, cargo-fuzz on the nightly
+                     toolchain; default 60 s, target decode_state); installs nothing: run
+                     `cargo install cargo-fuzz` once first
   help               this text
 ";
 
@@ -29,6 +33,7 @@ fn main() -> ExitCode {
         Some("regress") => regress::regress(),
         Some("bless") => regress::bless(),
         Some("ci") => ci(),
+        Some("fuzz") => fuzz(rest),
         Some("help") | Some("--help") | Some("-h") | None => {
             print!("{HELP}");
             ExitCode::SUCCESS
@@ -110,6 +115,48 @@ fn reproduce(rest: &[String]) -> ExitCode {
         }
     }
     if run_table2(&extra, &out) { ExitCode::SUCCESS } else { ExitCode::FAILURE }
+}
+
+/// `cargo +nightly fuzz run <target> -- -max_total_time=<seconds>` in the repository root (the
+/// fuzz crate is a workspace of its own, excluded from the stable build).
+fn fuzz(rest: &[String]) -> ExitCode {
+    let (mut seconds, mut target) = (60u64, "decode_state".to_owned());
+    let mut it = rest.iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--seconds" => match it.next().and_then(|n| n.parse::<u64>().ok()) {
+                Some(n) if n > 0 => seconds = n,
+                _ => return usage("--seconds needs a positive number"),
+            },
+            "--target" => match it.next() {
+                Some(t) => target = t.clone(),
+                None => return usage("--target needs a name"),
+            },
+            other => return usage(&format!("unknown argument `{other}`")),
+        }
+    }
+    let root = tidy::workspace_root();
+    let args = [
+        "+nightly".to_owned(),
+        "fuzz".into(),
+        "run".into(),
+        target,
+        "--".into(),
+        format!("-max_total_time={seconds}"),
+    ];
+    eprintln!("== cargo {}", args.join(" "));
+    // rustup's proxy picks the toolchain from `+nightly`; CARGO would pin the stable one.
+    match Command::new("cargo").args(&args).current_dir(&root).status() {
+        Ok(s) if s.success() => ExitCode::SUCCESS,
+        Ok(s) => {
+            eprintln!("== fuzzing failed ({s}); crashes are kept under fuzz/artifacts/");
+            ExitCode::FAILURE
+        }
+        Err(e) => {
+            eprintln!("== could not run cargo: {e}");
+            ExitCode::FAILURE
+        }
+    }
 }
 
 fn usage(msg: &str) -> ExitCode {

@@ -111,20 +111,16 @@ mod tests {
 
     #[test]
     fn other_threads_do_not_count_here() {
-        let (_, n) = count(|| {
-            // The spawn itself allocates on this thread; what the child does must not add.
-            let before_child = thread_allocations();
-            let h = std::thread::spawn(|| (0..100).map(|i| vec![i; 10]).count());
-            let spawn_cost = thread_allocations() - before_child;
-            h.join().unwrap();
-            spawn_cost
+        let ((), parent) = count(|| {
+            let child = std::thread::spawn(|| {
+                count(|| (0..1000).map(|i| std::hint::black_box(vec![i; 10]).len()).sum::<usize>())
+            });
+            let (sum, in_child) = child.join().unwrap();
+            assert_eq!(sum, 10_000);
+            // The child counted its own 1000 vectors on its own counter...
+            assert!(in_child >= 1000, "child counted {in_child}");
         });
-        let (_, child_work) = count(|| {
-            let h = std::thread::spawn(|| (0..1000).map(|i| vec![i; 10]).count());
-            h.join().unwrap()
-        });
-        // The child made 1000 allocations; none of them landed on this thread's counter.
-        assert!(child_work < 100, "child allocations leaked into the parent: {child_work}");
-        assert!(n < 100);
+        // ...and none of them landed on this thread's (spawning costs a handful).
+        assert!(parent < 100, "child allocations leaked into the parent: {parent}");
     }
 }

@@ -49,7 +49,7 @@ fn sizes<const N: usize, const M: usize>(c: &mut Criterion, name: &str, region: 
                 while done < iters {
                     if current.as_ref().is_none_or(|(_, taken)| *taken == window) {
                         let mut fresh = l.clone();
-                        fresh.reserve((warm + window) as usize);
+                        fresh.reserve((warm + window) as usize).expect("reserve");
                         fresh.run(&mut p, warm).unwrap();
                         current = Some((fresh, 0));
                     }
@@ -85,7 +85,7 @@ fn rfi_100k(c: &mut Criterion) {
         b.iter(|| {
             let mut p = Cheap::<1, 12>;
             let cfg = LearnerConfig::new(
-                Method::Rfi(RfiConfig { sampling: ActionBounds::uniform(12, 0.0, 3.0) }),
+                Method::Rfi(RfiConfig { sampling: ActionBounds::uniform(12, 0.0, 3.0).unwrap() }),
                 region.clone(),
                 black_box(5),
             );

@@ -35,7 +35,7 @@ fn cost<const N: usize, const M: usize>(region: Region, size: usize, steps: u64,
     // The bench's fill: the same stream, so the same table.
     let mut rng = stream(99, "bench-fill", 0);
     l.seed(&mut Cheap::<N, M>, &random_actions::<M>(size, &mut rng)).expect("fill executes");
-    l.reserve((warm + steps) as usize);
+    l.reserve((warm + steps) as usize).expect("reserve");
     l.run(&mut Cheap::<N, M>, warm).unwrap_or_else(|e| panic!("GFI step failed: {e}"));
     let start = Instant::now();
     timed_steps(&mut l, steps);

@@ -21,7 +21,7 @@ use gfi_core::{ActionSearch, GfiConfig, Learner, LearnerConfig, Method, Plant, R
 /// are cold), with room reserved (or its first push would copy the whole entry list).
 fn per_iteration<const N: usize, const M: usize>(l: &Learner<N, M>, steps: u64) -> f64 {
     let mut c = l.clone();
-    c.reserve(16 + steps as usize);
+    c.reserve(16 + steps as usize).expect("reserve");
     c.run(&mut Cheap::<N, M>, 16).unwrap_or_else(|e| panic!("GFI step failed: {e}"));
     let t = Instant::now();
     c.run(&mut Cheap::<N, M>, steps).unwrap_or_else(|e| panic!("GFI step failed: {e}"));

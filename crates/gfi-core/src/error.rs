@@ -104,4 +104,65 @@ pub enum GfiError {
         /// What the decoder said.
         reason: String,
     },
+    /// Action bounds with a lower bound above its upper bound.
+    #[error("action bound {index}: lower {lower} exceeds upper {upper}")]
+    InvalidBounds {
+        /// Component index.
+        index: usize,
+        /// Lower bound.
+        lower: f64,
+        /// Upper bound.
+        upper: f64,
+    },
+    /// The plant reported a negative effort (efforts are sums of squares: p_eff ≥ 0); the trial
+    /// is not stored.
+    #[error("plant returned a negative effort {value}")]
+    NegativeEffort {
+        /// The value.
+        value: f64,
+    },
+    /// A count or size beyond what can be allocated or indexed (see [`crate::limits`]).
+    #[error("{what} of {requested} is too large (at most {limit})")]
+    TooLarge {
+        /// Which count.
+        what: &'static str,
+        /// The size asked for (saturated at `u128::MAX`).
+        requested: u128,
+        /// The largest size accepted.
+        limit: u128,
+    },
+    /// A decoded state holds an entry no learner can have stored (it passed its checksum, so
+    /// it was written so, or crafted).
+    #[error("learner state entry {entry}: {field} = {value} {reason}")]
+    InvalidEntry {
+        /// Entry index.
+        entry: usize,
+        /// Which field ("action", "result", "effort", "in_range").
+        field: &'static str,
+        /// The offending value (for flags: 0 or 1).
+        value: f64,
+        /// Why it is refused.
+        reason: &'static str,
+    },
+    /// A decoded state's iteration counter disagrees with its entries (every execution,
+    /// seeds included, stores exactly one entry).
+    #[error("learner state counts {iteration} iterations but holds {entries} entries")]
+    IterationMismatch {
+        /// The stored counter.
+        iteration: u64,
+        /// Entries stored.
+        entries: u64,
+    },
+    /// A decoded state's sensitivity history holds a value no learner can have recorded.
+    #[error("learner state sensitivity list {list}, value {index} = {value}: {reason}")]
+    InvalidSensitivity {
+        /// Which list (task dimension, then effort).
+        list: usize,
+        /// Position in the list.
+        index: usize,
+        /// The value.
+        value: f64,
+        /// Why it is refused.
+        reason: &'static str,
+    },
 }

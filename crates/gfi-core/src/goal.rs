@@ -22,7 +22,8 @@ impl Region {
         Self { lower, upper }
     }
 
-    /// Checks dimensions, finiteness and lower ≤ upper.
+    /// Checks dimensions, finiteness, lower ≤ upper and a finite width along every dimension
+    /// (a width that overflows would make uniform goals infinite or NaN).
     pub fn validate(&self, n: usize) -> Result<(), GfiError> {
         for (what, v) in [("region lower", &self.lower), ("region upper", &self.upper)] {
             if v.len() != n {
@@ -38,6 +39,13 @@ impl Region {
                     name: "region lower",
                     value: self.lower[k],
                     reason: "must not exceed the upper corner",
+                });
+            }
+            if !(self.upper[k] - self.lower[k]).is_finite() {
+                return Err(GfiError::InvalidConfig {
+                    name: "region width",
+                    value: self.upper[k] - self.lower[k],
+                    reason: "must be finite",
                 });
             }
         }

@@ -29,6 +29,8 @@
 //! points is inserted (which clipped actions produce) and has neither augmented values nor
 //! reverse queries. Building static trees by median splits sidesteps duplicates entirely.
 
+use std::collections::TryReserveError;
+
 /// Largest number of points in a leaf.
 const LEAF: usize = 32;
 /// Size of the linear buffer; level j holds `BUFFER << j` points.
@@ -249,27 +251,35 @@ impl<const D: usize> KdForest<D> {
 
     /// Reserves room for `additional` more points under ids up to `additional` past the
     /// largest so far: the id table, the buffer, every level (and its nodes) the merges will
-    /// fill, and the merge buffer. Inserting them then allocates nothing.
-    pub fn reserve(&mut self, additional: usize) {
-        self.loc.reserve(additional);
-        self.buffer.reserve(BUFFER.saturating_sub(self.buffer.len()));
-        let target = self.len + additional;
+    /// fill, and the merge buffer. Inserting them then allocates nothing. Fails, allocating
+    /// nothing more, when the memory cannot be had or the count cannot be indexed (ids are
+    /// `u32`).
+    pub fn try_reserve(&mut self, additional: usize) -> Result<(), TryReserveError> {
+        let target = self.len.checked_add(additional).filter(|&t| t <= NONE as usize);
+        let Some(target) = target else {
+            // Ask the allocator for the impossible, to report its own error type.
+            return Vec::<Item<D>>::new().try_reserve(usize::MAX);
+        };
+        self.loc.try_reserve(additional)?;
+        self.buffer.try_reserve(BUFFER.saturating_sub(self.buffer.len()))?;
         let mut top = 0;
-        while BUFFER << (top + 1) <= target {
+        while (BUFFER << (top + 1)) <= target {
             top += 1;
         }
         while self.levels.len() <= top {
+            self.levels.try_reserve(1)?;
             self.levels.push(Level::empty());
         }
         for (j, level) in self.levels.iter_mut().enumerate().take(top + 1) {
             let size = BUFFER << j;
-            level.items.reserve(size.saturating_sub(level.items.len()));
+            level.items.try_reserve(size.saturating_sub(level.items.len()))?;
             let (leaves, nodes) = level_shape(j);
-            level.nodes.reserve(nodes.saturating_sub(level.nodes.len()));
-            level.splits.reserve(nodes.saturating_sub(level.splits.len()));
-            level.screens.reserve(leaves.saturating_sub(level.screens.len()));
+            level.nodes.try_reserve(nodes.saturating_sub(level.nodes.len()))?;
+            level.splits.try_reserve(nodes.saturating_sub(level.splits.len()))?;
+            level.screens.try_reserve(leaves.saturating_sub(level.screens.len()))?;
         }
-        self.scratch.reserve((BUFFER << top).saturating_sub(self.scratch.len()));
+        self.scratch.try_reserve((BUFFER << top).saturating_sub(self.scratch.len()))?;
+        Ok(())
     }
 
     /// Stores point `p` under `id` with augmented values `a` and `b` and returns `true`; returns
@@ -808,8 +818,8 @@ pub struct SearchScratch {
 impl SearchScratch {
     /// Room for `additional` queued nodes (a budgeted search of b leaves queues at most about
     /// b × tree depth).
-    pub fn reserve(&mut self, additional: usize) {
-        self.items.reserve(additional);
+    pub fn try_reserve(&mut self, additional: usize) -> Result<(), TryReserveError> {
+        self.items.try_reserve(additional)
     }
 
     fn push(&mut self, (bound, tree, node): (f64, u32, u32)) {

@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::GfiError;
 use crate::goal::{GoalChoice, Region};
 use crate::index::SearchScratch;
+use crate::limits;
 use crate::plant::{ActionBounds, Outcome, Plant};
 use crate::query::{Penalty, Scored, affine_weights, best_entries};
 use crate::rng::{GfiRng, standard_normal, stream, uniform, weighted_index};
@@ -183,7 +184,24 @@ impl LearnerConfig {
         }
     }
 
-    fn validate(&self, n: usize, m: usize) -> Result<(), GfiError> {
+    /// Checks every parameter for an `n`-dimensional task and `m`-dimensional actions: ranges,
+    /// finiteness, and every count against its bound in [`crate::limits`] (sums of counts are
+    /// formed without wrapping).
+    pub fn validate(&self, n: usize, m: usize) -> Result<(), GfiError> {
+        if n == 0 {
+            return Err(GfiError::InvalidConfig {
+                name: "task dimension",
+                value: 0.0,
+                reason: "must be >= 1",
+            });
+        }
+        if m == 0 {
+            return Err(GfiError::InvalidConfig {
+                name: "action dimension",
+                value: 0.0,
+                reason: "must be >= 1",
+            });
+        }
         self.region.validate(n)?;
         self.goal.validate(n)?;
         if self.goodness_k == 0 {
@@ -193,6 +211,7 @@ impl LearnerConfig {
                 reason: "must be >= 1",
             });
         }
+        limits::at_most("goodness_k", self.goodness_k, limits::MAX_GOODNESS_K)?;
         let w = self.penalty.error_weight;
         if !(w.is_finite() && w >= 0.0) {
             return Err(GfiError::InvalidConfig {
@@ -224,12 +243,15 @@ impl LearnerConfig {
                     reason: "must be >= 0",
                 });
             }
-            if let ActionSearch::Budgeted { leaves: 0 } = s.action_search {
-                return Err(GfiError::InvalidConfig {
-                    name: "leaves",
-                    value: 0.0,
-                    reason: "must be >= 1",
-                });
+            if let ActionSearch::Budgeted { leaves } = s.action_search {
+                if leaves == 0 {
+                    return Err(GfiError::InvalidConfig {
+                        name: "leaves",
+                        value: 0.0,
+                        reason: "must be >= 1",
+                    });
+                }
+                limits::at_most("search leaves", leaves, limits::MAX_SEARCH_LEAVES)?;
             }
             if !s.goal_effort.is_finite() {
                 return Err(GfiError::InvalidConfig {
@@ -255,13 +277,23 @@ impl LearnerConfig {
             Method::Gfi(g) => {
                 screen_ok(&g.screen)?;
                 sigma_ok(g.local_sigma_fraction)?;
-                if g.local_candidates + g.combination_candidates == 0 {
+                let total = limits::checked_sum(
+                    "candidates per iteration",
+                    &[g.local_candidates, g.combination_candidates],
+                    limits::MAX_CANDIDATES,
+                )?;
+                if total == 0 {
                     return Err(GfiError::InvalidConfig {
                         name: "candidates",
                         value: 0.0,
                         reason: "need at least one",
                     });
                 }
+                limits::at_most(
+                    "combination pool",
+                    g.combination_pool,
+                    limits::MAX_COMBINATION_POOL,
+                )?;
                 if !(g.max_lambda.is_finite() && g.max_lambda >= 1.0) {
                     return Err(GfiError::InvalidConfig {
                         name: "max_lambda",
@@ -280,7 +312,12 @@ impl LearnerConfig {
             Method::Moore(c) => {
                 screen_ok(&c.screen)?;
                 sigma_ok(c.local_sigma_fraction)?;
-                if c.local_candidates + c.uniform_candidates == 0 {
+                let total = limits::checked_sum(
+                    "candidates per iteration",
+                    &[c.local_candidates, c.uniform_candidates],
+                    limits::MAX_CANDIDATES,
+                )?;
+                if total == 0 {
                     return Err(GfiError::InvalidConfig {
                         name: "candidates",
                         value: 0.0,
@@ -288,31 +325,10 @@ impl LearnerConfig {
                     });
                 }
             }
-            Method::Rfi(r) => check_bounds(&r.sampling, m, "sampling box")?,
+            Method::Rfi(r) => r.sampling.check_dim(m, "sampling box")?,
         }
         Ok(())
     }
-}
-
-fn check_bounds(b: &ActionBounds, m: usize, what: &'static str) -> Result<(), GfiError> {
-    for v in [&b.lower, &b.upper] {
-        if v.len() != m {
-            return Err(GfiError::DimensionMismatch { what, expected: m, got: v.len() });
-        }
-        if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-            return Err(GfiError::NonFinite { what, index: i, value: v[i] });
-        }
-    }
-    for i in 0..m {
-        if b.lower[i] > b.upper[i] {
-            return Err(GfiError::InvalidConfig {
-                name: "bounds",
-                value: b.lower[i],
-                reason: "lower exceeds upper",
-            });
-        }
-    }
-    Ok(())
 }
 
 /// What one iteration did.
@@ -361,10 +377,10 @@ pub struct Learner<const N: usize, const M: usize> {
 impl<const N: usize, const M: usize> Learner<N, M> {
     /// A learner with an empty table for a plant with `bounds`.
     pub fn new(config: LearnerConfig, bounds: ActionBounds) -> Result<Self, GfiError> {
-        check_bounds(&bounds, M, "action bounds")?;
+        bounds.check_dim(M, "action bounds")?;
         config.validate(N, M)?;
         let scale: [f64; M] = std::array::from_fn(|i| {
-            let w = 0.5 * (bounds.upper[i] - bounds.lower[i]);
+            let w = 0.5 * (bounds.upper()[i] - bounds.lower()[i]);
             if w > 0.0 { w } else { 1.0 }
         });
         let rng = stream(config.seed, "learner", config.stream_index);
@@ -393,14 +409,24 @@ impl<const N: usize, const M: usize> Learner<N, M> {
     }
 
     /// Reserves room for `additional` more iterations, so that they do not reallocate the
-    /// table's, the index's and the sensitivity medians' growing arrays (a clone has exactly the room it needs, and its
-    /// first iteration would otherwise copy the whole entry list).
-    pub fn reserve(&mut self, additional: usize) {
-        self.table.reserve(additional);
+    /// table's, the index's and the sensitivity medians' growing arrays (a clone has exactly the
+    /// room it needs, and its first iteration would otherwise copy the whole entry list).
+    /// `TooLarge` when the table would pass [`limits::MAX_ENTRIES`] or the memory cannot be
+    /// had; nothing is aborted.
+    pub fn reserve(&mut self, additional: usize) -> Result<(), GfiError> {
+        let room = limits::MAX_ENTRIES.saturating_sub(self.table.len());
+        limits::at_most("entries to reserve", additional, room)?;
+        let too_large = || GfiError::TooLarge {
+            what: "memory for the reserved entries",
+            requested: additional as u128,
+            limit: room as u128,
+        };
+        self.table.try_reserve(additional).map_err(|_| too_large())?;
         for m in &mut self.sensitivity {
-            m.reserve(additional);
+            m.try_reserve(additional).map_err(|_| too_large())?;
         }
-        self.search_scratch.reserve(4096);
+        self.search_scratch.try_reserve(4096).map_err(|_| too_large())?;
+        Ok(())
     }
 
     /// The table.
@@ -449,13 +475,9 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             if !a[i].is_finite() {
                 return Err(GfiError::NonFinite { what: "action", index: i, value: a[i] });
             }
-            if a[i] < self.bounds.lower[i] || a[i] > self.bounds.upper[i] {
-                return Err(GfiError::ActionOutOfBounds {
-                    index: i,
-                    value: a[i],
-                    lower: self.bounds.lower[i],
-                    upper: self.bounds.upper[i],
-                });
+            let (lower, upper) = (self.bounds.lower()[i], self.bounds.upper()[i]);
+            if a[i] < lower || a[i] > upper {
+                return Err(GfiError::ActionOutOfBounds { index: i, value: a[i], lower, upper });
             }
         }
         Ok(())
@@ -474,6 +496,8 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         candidates: usize,
         nearest: Option<Option<(usize, f64)>>,
     ) -> Result<StepReport<N, M>, GfiError> {
+        // Checked before the plant runs, so no trial is executed that cannot be stored.
+        limits::at_most("table entries", self.table.len() + 1, limits::MAX_ENTRIES)?;
         let outcome = match plant.execute(&action) {
             Ok(o) => {
                 if let Some(i) = o.result.iter().position(|v| !v.is_finite()) {
@@ -489,6 +513,10 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                         index: 0,
                         value: o.effort,
                     });
+                }
+                // `!(x >= 0)` would also catch NaN, handled above; −0.0 is accepted.
+                if o.effort < 0.0 {
+                    return Err(GfiError::NegativeEffort { value: o.effort });
                 }
                 Some(o)
             }
@@ -554,10 +582,10 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         match &self.config.method {
             Method::Rfi(r) => {
                 let a: [f64; M] = std::array::from_fn(|i| {
-                    uniform(&mut self.rng, r.sampling.lower[i], r.sampling.upper[i])
+                    uniform(&mut self.rng, r.sampling.lower()[i], r.sampling.upper()[i])
                 });
                 let mut a = a;
-                self.bounds.clip(&mut a);
+                self.bounds.clip_checked(&mut a);
                 self.execute(plant, a, Origin::Random, None, None, 0, None)
             }
             Method::Gfi(_) | Method::Moore(_) => self.guided_step(plant, None),
@@ -612,7 +640,8 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         let penalty = self.config.penalty;
         let mut candidates = std::mem::take(&mut self.candidates);
         candidates.clear();
-        let widths: [f64; M] = std::array::from_fn(|i| self.bounds.upper[i] - self.bounds.lower[i]);
+        let widths: [f64; M] =
+            std::array::from_fn(|i| self.bounds.upper()[i] - self.bounds.lower()[i]);
         let method = self.config.method.clone();
         match &method {
             Method::Gfi(g) => {
@@ -644,7 +673,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                 );
                 for _ in 0..c.uniform_candidates {
                     let a: [f64; M] = std::array::from_fn(|i| {
-                        uniform(&mut self.rng, self.bounds.lower[i], self.bounds.upper[i])
+                        uniform(&mut self.rng, self.bounds.lower()[i], self.bounds.upper()[i])
                     });
                     candidates.push((a, Origin::Uniform, usize::MAX));
                 }
@@ -715,7 +744,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             for i in 0..M {
                 a[i] += sigma_fraction * widths[i] * standard_normal(&mut self.rng);
             }
-            self.bounds.clip(&mut a);
+            self.bounds.clip_checked(&mut a);
             out.push((a, Origin::LocalModification, base));
         }
     }
@@ -777,7 +806,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                     a[c] += l * entries[i].action[c];
                 }
             }
-            self.bounds.clip(&mut a);
+            self.bounds.clip_checked(&mut a);
             out.push((a, Origin::Combination, self.members[0]));
         }
     }

@@ -19,7 +19,9 @@
 //! // A redundant linear plant: result = a0 + a1, effort = a0² + a1².
 //! struct Sum;
 //! impl Plant<1, 2> for Sum {
-//!     fn bounds(&self) -> ActionBounds { ActionBounds::uniform(2, -10.0, 10.0) }
+//!     fn bounds(&self) -> ActionBounds {
+//!         ActionBounds::uniform(2, -10.0, 10.0).expect("constant, valid bounds")
+//!     }
 //!     fn execute(&mut self, a: &[f64; 2]) -> Result<Outcome<1>, PlantFailure> {
 //!         Ok(Outcome { result: [a[0] + a[1]], effort: a[0] * a[0] + a[1] * a[1] })
 //!     }
@@ -46,6 +48,7 @@ mod error;
 mod goal;
 pub mod index;
 mod learner;
+pub mod limits;
 mod persist;
 mod plant;
 pub mod query;
@@ -59,7 +62,7 @@ pub use learner::{
     CombinationWeighting, GfiConfig, Learner, LearnerConfig, Method, MooreConfig, RfiConfig,
     ScreenConfig, StepReport,
 };
-pub use persist::{FORMAT_VERSION, MAGIC};
+pub use persist::{FORMAT_VERSION, MAGIC, StateHeader, peek_header};
 pub use plant::{ActionBounds, Outcome, Plant, PlantFailure};
 pub use query::{Penalty, Performance};
 pub use table::{ActionSearch, Entry, Origin, Table};

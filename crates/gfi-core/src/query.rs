@@ -132,9 +132,11 @@ pub fn interpolated_action<const N: usize, const M: usize>(
     bounds: &crate::plant::ActionBounds,
 ) -> Result<Option<[f64; M]>, GfiError> {
     check_goal(goal)?;
+    bounds.check_dim(M, "action bounds")?;
     if table.successes() == 0 {
         return Err(GfiError::EmptyTable);
     }
+    crate::limits::at_most("interpolation pool", pool, crate::limits::MAX_COMBINATION_POOL)?;
     let mut best = Vec::new();
     best_entries(table, goal, penalty, pool.max(N + 1), &mut best);
     if best.len() < N + 1 {
@@ -152,7 +154,7 @@ pub fn interpolated_action<const N: usize, const M: usize>(
                     a[c] += l * entries[i].action[c];
                 }
             }
-            bounds.clip(&mut a);
+            bounds.clip_checked(&mut a);
             return Ok(Some(a));
         }
     }
@@ -200,7 +202,9 @@ pub fn performance<const N: usize, const M: usize>(
 }
 
 /// An evenly spaced grid over `region` with `counts[k]` points along dimension k (ends
-/// included; a count of 1 takes the lower end). Ordered with the last dimension fastest.
+/// included; a count of 1 takes the lower end). Ordered with the last dimension fastest. At
+/// most [`crate::limits::MAX_GRID_POINTS`] goals: a larger grid, or one whose memory cannot
+/// be had, is `TooLarge` (never an allocation abort).
 pub fn grid<const N: usize>(
     region: &Region,
     counts: [usize; N],
@@ -213,8 +217,18 @@ pub fn grid<const N: usize>(
             reason: "must be >= 1",
         });
     }
-    let total: usize = counts.iter().product();
-    let mut out = Vec::with_capacity(total);
+    let total = counts.iter().try_fold(1usize, |acc, &c| acc.checked_mul(c));
+    let limit = crate::limits::MAX_GRID_POINTS;
+    let Some(total) = total.filter(|&t| t <= limit) else {
+        let requested = counts.iter().fold(1u128, |acc, &c| acc.saturating_mul(c as u128));
+        return Err(GfiError::TooLarge { what: "grid size", requested, limit: limit as u128 });
+    };
+    let mut out = Vec::new();
+    out.try_reserve_exact(total).map_err(|_| GfiError::TooLarge {
+        what: "memory for the grid",
+        requested: total as u128,
+        limit: limit as u128,
+    })?;
     for flat in 0..total {
         let mut rem = flat;
         let mut g = [0.0; N];

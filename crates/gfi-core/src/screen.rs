@@ -74,11 +74,27 @@ impl RunningMedian {
         self.insert(v);
     }
 
-    /// Reserves room for `additional` more values.
-    pub fn reserve(&mut self, additional: usize) {
-        self.values.reserve(additional);
-        self.low.reserve(additional);
-        self.high.reserve(additional);
+    /// Reserves room for `additional` more values (fails, rather than aborting, when the
+    /// memory cannot be had).
+    pub fn try_reserve(
+        &mut self,
+        additional: usize,
+    ) -> Result<(), std::collections::TryReserveError> {
+        self.values.try_reserve(additional)?;
+        self.low.try_reserve(additional)?;
+        self.high.try_reserve(additional)
+    }
+
+    /// Appends a value without the checks of [`RunningMedian::push`] (to craft invalid states
+    /// in tests).
+    #[cfg(test)]
+    pub(crate) fn push_raw(&mut self, v: f64) {
+        self.values.push(v);
+    }
+
+    /// The values in insertion order.
+    pub fn values(&self) -> &[f64] {
+        &self.values
     }
 
     fn insert(&mut self, v: f64) {

@@ -197,11 +197,17 @@ impl<const N: usize, const M: usize> Table<N, M> {
     }
 
     /// Reserves room for `additional` more entries.
-    pub(crate) fn reserve(&mut self, additional: usize) {
-        self.entries.reserve(additional);
-        self.kdist.reserve(additional);
-        self.result_index.reserve(additional);
-        self.action_index.reserve(additional);
+    pub(crate) fn try_reserve(
+        &mut self,
+        additional: usize,
+    ) -> Result<(), std::collections::TryReserveError> {
+        self.entries.try_reserve(additional)?;
+        self.kdist.try_reserve(additional)?;
+        self.result_index.try_reserve(additional)?;
+        if self.index_actions {
+            self.action_index.try_reserve(additional)?;
+        }
+        Ok(())
     }
 
     /// Adds an entry, updates the indices and the goodness of every entry whose K-neighbourhood
@@ -237,7 +243,7 @@ impl<const N: usize, const M: usize> Table<N, M> {
         let mut affected = std::mem::take(&mut self.scratch_affected);
         self.result_index.within_own_b(&r, &mut affected);
         self.result_index.insert(idx as u32, r, effort, f64::INFINITY);
-        if self.successes <= self.k + 1 {
+        if self.successes <= self.k.saturating_add(1) {
             // Every entry's neighbourhood includes everything: recompute all.
             affected.clear();
             affected.extend(

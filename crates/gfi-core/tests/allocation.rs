@@ -41,7 +41,7 @@ fn allocations_per_iteration_stay_within_the_measured_bounds() {
     assert!(large < 0.5, "allocations per iteration at 2000 entries: {per_iteration:?}");
 
     // After `reserve`, iterations allocate nothing at all.
-    l.reserve(300);
+    l.reserve(300).unwrap();
     let before = alloc_count::thread_allocations();
     l.run(&mut p, 300).unwrap();
     assert_eq!(alloc_count::thread_allocations() - before, 0, "300 reserved GFI iterations");

@@ -20,7 +20,7 @@ use proptest::prelude::*;
 struct Cubic;
 impl Plant<1, 4> for Cubic {
     fn bounds(&self) -> ActionBounds {
-        ActionBounds::uniform(4, -3.0, 3.0)
+        ActionBounds::uniform(4, -3.0, 3.0).unwrap()
     }
     fn execute(&mut self, a: &[f64; 4]) -> Result<Outcome<1>, PlantFailure> {
         if a[0] + a[1] > 5.0 {
@@ -260,7 +260,7 @@ fn empty_tables_and_bad_input_give_typed_errors() {
     struct NanPlant;
     impl Plant<1, 4> for NanPlant {
         fn bounds(&self) -> ActionBounds {
-            ActionBounds::uniform(4, -3.0, 3.0)
+            ActionBounds::uniform(4, -3.0, 3.0).unwrap()
         }
         fn execute(&mut self, _a: &[f64; 4]) -> Result<Outcome<1>, PlantFailure> {
             Ok(Outcome { result: [f64::NAN], effort: 1.0 })
@@ -291,7 +291,10 @@ fn empty_tables_and_bad_input_give_typed_errors() {
         }))
         .is_err()
     );
-    assert!(bad(Method::Rfi(RfiConfig { sampling: ActionBounds::uniform(3, 0.0, 1.0) })).is_err());
+    assert!(
+        bad(Method::Rfi(RfiConfig { sampling: ActionBounds::uniform(3, 0.0, 1.0).unwrap() }))
+            .is_err()
+    );
     let mut cfg = LearnerConfig::new(
         Method::Gfi(GfiConfig::default()),
         Region::new(vec![0.0, 0.0], vec![1.0, 1.0]),
@@ -303,17 +306,10 @@ fn empty_tables_and_bad_input_give_typed_errors() {
     ));
     cfg.region = Region::new(vec![2.0], vec![1.0]);
     assert!(Learner::<1, 4>::new(cfg, Cubic.bounds()).is_err());
-    assert!(
-        Learner::<1, 4>::new(
-            LearnerConfig::new(
-                Method::Gfi(GfiConfig::default()),
-                Region::new(vec![0.0], vec![1.0]),
-                0
-            ),
-            ActionBounds { lower: vec![0.0; 4], upper: vec![f64::NAN; 4] }
-        )
-        .is_err()
-    );
+    assert!(matches!(
+        ActionBounds::new(vec![0.0; 4], vec![f64::NAN; 4]),
+        Err(GfiError::NonFinite { what: "upper action bound", index: 0, .. })
+    ));
     assert!(query::grid(&Region::new(vec![0.0], vec![1.0]), [0]).is_err());
 }
 

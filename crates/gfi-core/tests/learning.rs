@@ -31,7 +31,7 @@ fn run<const N: usize, const M: usize>(
     let b = p.bounds();
     for e in l.table().entries() {
         for i in 0..M {
-            assert!(e.action[i] >= b.lower[i] && e.action[i] <= b.upper[i]);
+            assert!(e.action[i] >= b.lower()[i] && e.action[i] <= b.upper()[i]);
         }
     }
     query::performance(l.table(), grid, &Penalty::default()).unwrap().penalty

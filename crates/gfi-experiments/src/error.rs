@@ -30,6 +30,33 @@ pub enum ExperimentError {
         /// Value.
         value: f64,
     },
+    /// A command-line setting is out of range.
+    #[error("invalid {name} = {value}: {reason}")]
+    InvalidSetting {
+        /// Setting.
+        name: &'static str,
+        /// The value given.
+        value: String,
+        /// What is accepted.
+        reason: String,
+    },
+    /// An output file exists and replacing it was not asked for.
+    #[error("{path} exists; pass --force to replace it")]
+    WouldOverwrite {
+        /// The file.
+        path: PathBuf,
+    },
+    /// A saved state holds a learner of a shape no task of this tool has.
+    #[error(
+        "the state holds a learner with {task_dim}-d results and {action_dim}-d actions; \
+         this tool knows 1-d/12-d (the 1-d tasks) and 2-d/18-d (the 2-d task)"
+    )]
+    UnsupportedShape {
+        /// Task dimension in the file.
+        task_dim: usize,
+        /// Action dimension in the file.
+        action_dim: usize,
+    },
     /// A figure could not be drawn.
     #[error("plot: {0}")]
     Plot(String),

@@ -1,7 +1,13 @@
-//! Crash-safe checkpoint files. A file is written to a temporary sibling, flushed to disk
-//! (fsync), renamed over the target (atomic on POSIX file systems) and the directory is synced,
-//! so a crash leaves either the old file or the new one, never a mix. Reading checks gfi-core's
-//! magic, version and checksum, so a truncated or corrupted file loads nothing.
+//! Crash-safe files. A file is written to a temporary sibling, flushed to disk (fsync), renamed
+//! over the target (atomic on POSIX file systems) and the directory is synced, so a crash
+//! leaves either the old file or the new one, never a mix; a failed write (a full disk, say)
+//! removes its temporary file and leaves the target as it was. Reading a learner checks
+//! gfi-core's magic, version, checksum and the sense of what was decoded, so a truncated,
+//! corrupted or crafted file loads nothing.
+//!
+//! Temporary siblings are named `.<name>.tmp-<pid>`. A run killed between creating one and
+//! renaming it leaves it behind; [`remove_stale_temporaries`] (called by every command before
+//! it writes into a directory) removes those whose process is gone.
 
 use std::fs::{self, File};
 use std::io::Write;
@@ -11,34 +17,107 @@ use gfi_core::Learner;
 
 use crate::error::ExperimentError;
 
-fn io<'a>(op: &'static str, path: &'a Path) -> impl FnOnce(std::io::Error) -> ExperimentError + 'a {
+pub(crate) fn io<'a>(
+    op: &'static str,
+    path: &'a Path,
+) -> impl FnOnce(std::io::Error) -> ExperimentError + 'a {
     move |source| ExperimentError::Io { op, path: path.to_path_buf(), source }
 }
 
+const TMP_MARK: &str = ".tmp-";
+
 fn temporary_sibling(path: &Path) -> PathBuf {
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
+    path.with_file_name(format!(".{name}{TMP_MARK}{}", std::process::id()))
 }
 
-/// Writes `bytes` to `path` atomically.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ExperimentError> {
+/// Makes the rename of a file in `path`'s directory durable.
+fn sync_parent(path: &Path) -> Result<(), ExperimentError> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        File::open(dir).and_then(|d| d.sync_all()).map_err(io("fsync directory", dir))?;
+    }
+    Ok(())
+}
+
+/// Writes the file at `path` atomically: `fill` writes the content to the temporary path it
+/// is given (by any means: a plotting backend, say), which is then synced and renamed over
+/// `path`. On any error the temporary file is removed and `path` is untouched.
+pub fn write_atomic_with(
+    path: &Path,
+    fill: impl FnOnce(&Path) -> Result<(), ExperimentError>,
+) -> Result<(), ExperimentError> {
     let tmp = temporary_sibling(path);
     let result = (|| {
-        let mut f = File::create(&tmp).map_err(io("create", &tmp))?;
-        f.write_all(bytes).map_err(io("write", &tmp))?;
+        fill(&tmp)?;
+        let f = File::options().read(true).write(true).open(&tmp).map_err(io("reopen", &tmp))?;
         f.sync_all().map_err(io("fsync", &tmp))?;
         drop(f);
         fs::rename(&tmp, path).map_err(io("rename", path))?;
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            // Make the rename itself durable.
-            File::open(dir).and_then(|d| d.sync_all()).map_err(io("fsync directory", dir))?;
-        }
-        Ok(())
+        sync_parent(path)
     })();
     if result.is_err() {
         let _ = fs::remove_file(&tmp);
     }
     result
+}
+
+/// Writes `bytes` to `path` atomically.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ExperimentError> {
+    write_atomic_with(path, |tmp| {
+        let mut f = File::create(tmp).map_err(io("create", tmp))?;
+        f.write_all(bytes).map_err(io("write", tmp))?;
+        f.flush().map_err(io("write", tmp))
+    })
+}
+
+/// Whether process `pid` is alive. Where the system does not say (no `/proc`), every process
+/// is taken for gone except this one.
+fn process_alive(pid: u32) -> bool {
+    if pid == std::process::id() {
+        return true;
+    }
+    let proc_root = Path::new("/proc");
+    proc_root.join("self").exists() && proc_root.join(pid.to_string()).exists()
+}
+
+/// Removes the temporary files left in `dir` by killed writers (`.<name>.tmp-<pid>` whose
+/// process is gone) and returns their paths. A missing directory has none.
+pub fn remove_stale_temporaries(dir: &Path) -> Result<Vec<PathBuf>, ExperimentError> {
+    let entries = match fs::read_dir(dir) {
+        Ok(e) => e,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(io("read directory", dir)(e)),
+    };
+    let mut removed = Vec::new();
+    for entry in entries {
+        let entry = entry.map_err(io("read directory", dir))?;
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let Some(rest) = name.strip_prefix('.') else { continue };
+        let Some(pos) = rest.rfind(TMP_MARK) else { continue };
+        let Ok(pid) = rest[pos + TMP_MARK.len()..].parse::<u32>() else { continue };
+        if pos == 0 || process_alive(pid) {
+            continue;
+        }
+        let p = entry.path();
+        if p.is_file() {
+            fs::remove_file(&p).map_err(io("remove stale temporary file", &p))?;
+            removed.push(p);
+        }
+    }
+    Ok(removed)
+}
+
+/// Makes `dir` ready for outputs before any work is done: creates it (and its parents),
+/// removes stale temporary files, and proves it writable by writing and removing a probe file
+/// atomically (so a read-only or full directory fails now, not after the run). Returns the
+/// stale files removed.
+pub fn prepare_output_dir(dir: &Path) -> Result<Vec<PathBuf>, ExperimentError> {
+    fs::create_dir_all(dir).map_err(io("create directory", dir))?;
+    let removed = remove_stale_temporaries(dir)?;
+    let probe = dir.join(".gfi-write-probe");
+    write_atomic(&probe, b"probe")?;
+    fs::remove_file(&probe).map_err(io("remove", &probe))?;
+    Ok(removed)
 }
 
 /// Saves a learner's whole state to `path` atomically.
@@ -49,10 +128,14 @@ pub fn save_learner<const N: usize, const M: usize>(
     write_atomic(path, &learner.to_bytes()?)
 }
 
+/// Reads a saved state's bytes.
+pub fn read_state(path: &Path) -> Result<Vec<u8>, ExperimentError> {
+    fs::read(path).map_err(io("read", path))
+}
+
 /// Loads a learner saved by [`save_learner`].
 pub fn load_learner<const N: usize, const M: usize>(
     path: &Path,
 ) -> Result<Learner<N, M>, ExperimentError> {
-    let bytes = fs::read(path).map_err(io("read", path))?;
-    Ok(Learner::from_bytes(&bytes)?)
+    Ok(Learner::from_bytes(&read_state(path)?)?)
 }

@@ -1,5 +1,7 @@
-//! The Table 2 outputs: `results.json` (every run's raw numbers and learning curve) and
-//! `report.md` (our table beside the paper's, ratios to Opt, seeds, configuration, revision).
+//! The Table 2 outputs: `results.json` (every run's raw numbers and learning curve),
+//! `report.md` (our table beside the paper's, ratios to Opt, seeds, configuration, revision,
+//! the list of figures) and the figures (PNG and SVG). Everything is written atomically, the
+//! report last, so a report never links a figure that is not complete on disk.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -20,7 +22,9 @@ fn k(n: u64) -> String {
     if n >= 1000 { format!("{}k", (n as f64 / 100.0).round() / 10.0) } else { n.to_string() }
 }
 
-/// The catch-up column: additional tries, or "over N" when RFI never got there.
+/// The catch-up column: additional tries, or "over N" when RFI never got there within its
+/// largest run (N = that run's tries less the `tries` both learners had already made: "over
+/// 199.8k" for a 200k-try run after 200).
 pub fn catch_up_text(row: &crate::table2::Row, max: u64, tries: u64) -> String {
     match row.catch_up {
         Some(n) => k(n),
@@ -35,29 +39,36 @@ pub fn markdown(t: &Table2, revision: &str, wall_seconds: f64) -> String {
     let _ = writeln!(s, "# Table 2 reproduction (rigid throwers)\n");
     let _ = writeln!(
         s,
-        "Each cell: mean over {} runs, interquartile range in parentheses; ratio = cell / Opt. GFI and GFI+ARE are \
-         shown separately (the paper reports the better of the two as GFI).\n",
-        c.runs
+        "Each cell: mean over {} runs, interquartile range in parentheses; ratio = cell / Opt. \
+         **GFI {t}** is the paper's definition, \"using automatic range expansion when it produces \
+         improved results\": per row, the better mean of GFI with uniform goals and GFI+ARE (both \
+         shown). The catch-up column counts the additional tries random fill-in needs to equal \
+         GFI {t}; \"over N\" means it did not within its largest run of {max} tries, i.e. N = {max} − {t} \
+         additional tries.\n",
+        c.runs,
+        t = c.tries,
+        max = k(c.catch_up_max),
     );
     let _ = writeln!(
         s,
-        "| task | Opt | GFI {t} | GFI+ARE {t} | RFI {t} | RFI tries to catch up | Moore {t} | GFI/Opt | GFI+ARE/Opt | RFI/Opt | Moore/Opt |",
+        "| task | Opt | GFI {t} | GFI (uniform goals) | GFI+ARE | RFI {t} | RFI tries to catch up | Moore {t} | GFI/Opt | RFI/Opt | Moore/Opt |",
         t = c.tries
     );
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
     for r in &t.rows {
+        let best = if r.gfi_are.mean < r.gfi.mean { &r.gfi_are } else { &r.gfi };
         let _ = writeln!(
             s,
             "| {} | {:.1} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             r.task,
             r.opt,
+            cell(best),
             cell(&r.gfi),
             cell(&r.gfi_are),
             cell(&r.rfi),
             catch_up_text(r, c.catch_up_max, c.tries),
             cell(&r.moore),
-            ratio(r.gfi.mean, r.opt),
-            ratio(r.gfi_are.mean, r.opt),
+            ratio(best.mean, r.opt),
             ratio(r.rfi.mean, r.opt),
             ratio(r.moore.mean, r.opt),
         );
@@ -118,24 +129,21 @@ pub fn markdown(t: &Table2, revision: &str, wall_seconds: f64) -> String {
     );
     let _ = writeln!(s, "```json\n{}\n```\n", serde_json::to_string_pretty(c).unwrap_or_default());
     let _ = writeln!(s, "## Figures\n");
-    for r in &t.rows {
-        let slug: String =
-            r.task.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect();
-        let _ = write!(s, "- {}: ![learning curves](learning_{slug}.png)", r.task);
-        if r.opt_curve.first().is_some_and(|g| g.0.len() == 1) {
-            let _ = write!(
-                s,
-                " ![effort against distance](effort_{slug}.png) ![action profiles](profiles_{slug}.png)"
-            );
-        }
-        let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "Each as PNG and SVG beside this report. Learning curves show the mean over the runs with \
+         the band of their middle half (interquartile range) on a log axis of executions.\n"
+    );
+    for (stem, what) in crate::plots::figure_list(t) {
+        let _ = writeln!(s, "- {what}: [`{stem}.svg`]({stem}.svg)\n\n  ![{what}]({stem}.png)");
     }
     let _ = writeln!(s, "\nRevision: `{revision}`. Wall time: {wall_seconds:.1} s.");
     s
 }
 
-/// Writes `results.json`, `report.md` and the figures (PNG and SVG) into `dir` (created if
-/// missing); the two text files atomically.
+/// Writes `results.json`, the figures (PNG and SVG) and `report.md` into `dir` (created if
+/// missing), each atomically, the report last. Callers that learn first should check the
+/// directory with [`crate::persist::prepare_output_dir`] before they start.
 pub fn write_outputs(
     t: &Table2,
     dir: &Path,
@@ -149,6 +157,6 @@ pub fn write_outputs(
     })?;
     let json = serde_json::to_string_pretty(t).map_err(|e| ExperimentError::Json(e.to_string()))?;
     write_atomic(&dir.join("results.json"), json.as_bytes())?;
-    write_atomic(&dir.join("report.md"), markdown(t, revision, wall_seconds).as_bytes())?;
-    crate::plots::write_plots(t, dir)
+    crate::plots::write_plots(t, dir)?;
+    write_atomic(&dir.join("report.md"), markdown(t, revision, wall_seconds).as_bytes())
 }

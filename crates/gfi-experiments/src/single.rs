@@ -1,18 +1,24 @@
 //! One learner on one task, for the command-line tool: run it from scratch (checkpointing as
 //! it goes), resume a saved state, or evaluate a saved table.
+//!
+//! Every argument is checked before anything is created on disk. A new run refuses to replace
+//! an existing state unless told to (`force`). Checkpoints are numbered by executions in all,
+//! the teacher seeds included: with `checkpoint_every = 50` the state is saved after 50, 100,
+//! 150, … executions and at the end, whether the run started fresh or was resumed, so an
+//! interrupted run loses at most `checkpoint_every` executions. Every save is atomic.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
 use gfi_core::{
     GoalChoice, Learner, LearnerConfig, Method, MooreConfig, Penalty, Performance, Plant, Region,
-    query,
+    limits, peek_header, query,
 };
 use thrower_rigid::{RigidConfig, Thrower1d, Thrower2d};
 
 use crate::error::ExperimentError;
-use crate::persist::{load_learner, save_learner};
+use crate::persist::{prepare_output_dir, read_state, save_learner};
 use crate::table2::{Table2Config, gfi_config, ramps, rfi_box};
 
 /// The paper's four tasks.
@@ -77,14 +83,37 @@ impl LearnerKind {
 }
 
 /// What a command reports.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Summary {
-    /// Executions so far.
+    /// Executions so far (teacher seeds included).
     pub iterations: u64,
     /// Entries in the table.
     pub entries: usize,
     /// Performance on the task's evaluation grid.
     pub performance: Performance,
+    /// Where the state was saved (run and resume).
+    pub saved_to: Option<PathBuf>,
+    /// Stale temporary files removed from the output directory before writing.
+    pub removed_stale: Vec<PathBuf>,
+}
+
+/// A new run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunOptions {
+    /// The task.
+    pub task: Task,
+    /// The learner.
+    pub learner: LearnerKind,
+    /// Executions in all, the teacher seeds included.
+    pub trials: u64,
+    /// Master seed.
+    pub seed: u64,
+    /// The state file to write.
+    pub state: PathBuf,
+    /// Save every this many executions (counted from the start, seeds included).
+    pub checkpoint_every: u64,
+    /// Replace an existing state file.
+    pub force: bool,
 }
 
 fn config_for<const A: usize>(
@@ -92,7 +121,7 @@ fn config_for<const A: usize>(
     kind: LearnerKind,
     seed: u64,
     t2: &Table2Config,
-) -> LearnerConfig {
+) -> Result<LearnerConfig, ExperimentError> {
     let waist = task == Task::TwoD;
     let region = if waist {
         Region::new(vec![0.0, 0.0], vec![2500.0, 1200.0])
@@ -101,14 +130,14 @@ fn config_for<const A: usize>(
     };
     let method = match kind {
         LearnerKind::Gfi | LearnerKind::GfiAre => Method::Gfi(gfi_config(t2)),
-        LearnerKind::Rfi => Method::Rfi(gfi_core::RfiConfig { sampling: rfi_box::<A>(t2, waist) }),
+        LearnerKind::Rfi => Method::Rfi(gfi_core::RfiConfig { sampling: rfi_box::<A>(t2, waist)? }),
         LearnerKind::Moore => Method::Moore(MooreConfig::default()),
     };
     let mut c = LearnerConfig::new(method, region, seed);
     if kind == LearnerKind::GfiAre {
         c.goal = GoalChoice::RangeExpansion { axis: 0, step_fraction: t2.are_step_fraction };
     }
-    c
+    Ok(c)
 }
 
 fn grid_for<const N: usize>(region: &Region) -> Result<Vec<[f64; N]>, ExperimentError> {
@@ -118,88 +147,202 @@ fn grid_for<const N: usize>(region: &Region) -> Result<Vec<[f64; N]>, Experiment
     Ok(query::grid(region, counts)?)
 }
 
+/// The next checkpoint after `done` executions: the next multiple of `every`, or `target`.
+fn next_checkpoint(done: u64, every: u64, target: u64) -> u64 {
+    let next = (done / every).saturating_add(1).saturating_mul(every);
+    next.min(target)
+}
+
 fn drive<const N: usize, const A: usize, P: Plant<N, A>>(
     learner: &mut Learner<N, A>,
     plant: &mut P,
     trials: u64,
     state: &Path,
     checkpoint_every: u64,
-) -> Result<Summary, ExperimentError> {
-    let target = trials;
-    while learner.iteration() < target {
-        let chunk = checkpoint_every.max(1).min(target - learner.iteration());
-        learner.run(plant, chunk)?;
+) -> Result<(), ExperimentError> {
+    while learner.iteration() < trials {
+        let next = next_checkpoint(learner.iteration(), checkpoint_every, trials);
+        learner.run(plant, next - learner.iteration())?;
         save_learner(learner, state)?;
     }
-    save_learner(learner, state)?;
-    summarize(learner)
+    save_learner(learner, state)
 }
 
 fn summarize<const N: usize, const A: usize>(
     learner: &Learner<N, A>,
+    saved_to: Option<PathBuf>,
+    removed_stale: Vec<PathBuf>,
 ) -> Result<Summary, ExperimentError> {
     let grid = grid_for::<N>(&learner.config().region)?;
     Ok(Summary {
         iterations: learner.iteration(),
         entries: learner.table().len(),
         performance: query::performance(learner.table(), &grid, &Penalty::default())?,
+        saved_to,
+        removed_stale,
     })
 }
 
-/// Runs `kind` on `task` for `trials` executions (the 3 teacher seeds included), saving the
-/// state to `state` every `checkpoint_every` executions and at the end.
-pub fn run_new(
-    task: Task,
-    kind: LearnerKind,
-    trials: u64,
-    seed: u64,
-    state: &Path,
-    checkpoint_every: u64,
-) -> Result<Summary, ExperimentError> {
-    let t2 = Table2Config::full();
-    if trials < t2.seed_ramps.len() as u64 {
-        return Err(ExperimentError::InvalidConfig { name: "trials", value: trials as f64 });
+fn check_counts(trials: u64, checkpoint_every: u64, least: u64) -> Result<(), ExperimentError> {
+    if trials < least {
+        return Err(ExperimentError::InvalidSetting {
+            name: "trials",
+            value: trials.to_string(),
+            reason: format!("must be at least {least} (the teacher seeds count as executions)"),
+        });
     }
-    if task == Task::TwoD {
-        let mut plant = Thrower2d::new(RigidConfig::default())?;
-        let mut l = Learner::<2, 18>::new(config_for::<18>(task, kind, seed, &t2), plant.bounds())?;
-        l.seed(&mut plant, &ramps::<18>(&t2.seed_ramps, t2.seed_elbow_ratio, true))?;
-        drive(&mut l, &mut plant, trials, state, checkpoint_every)
-    } else {
-        let mut plant = Thrower1d::new(RigidConfig::default())?;
-        let mut l = Learner::<1, 12>::new(config_for::<12>(task, kind, seed, &t2), plant.bounds())?;
-        l.seed(&mut plant, &ramps::<12>(&t2.seed_ramps, t2.seed_elbow_ratio, false))?;
-        drive(&mut l, &mut plant, trials, state, checkpoint_every)
+    if trials > limits::MAX_ENTRIES as u64 {
+        return Err(ExperimentError::InvalidSetting {
+            name: "trials",
+            value: trials.to_string(),
+            reason: format!("must be at most {} (a table's size limit)", limits::MAX_ENTRIES),
+        });
+    }
+    if checkpoint_every == 0 {
+        return Err(ExperimentError::InvalidSetting {
+            name: "checkpoint-every",
+            value: "0".into(),
+            reason: "must be at least 1".into(),
+        });
+    }
+    Ok(())
+}
+
+/// The directory a state file goes in (`.` for a bare name).
+fn parent_dir(path: &Path) -> PathBuf {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
     }
 }
 
-/// Resumes a saved learner (1-d or 2-d) and runs it up to `trials` executions in all.
-pub fn resume(
-    state: &Path,
+/// Refuses to replace `path` unless `force`.
+fn check_overwrite(path: &Path, force: bool) -> Result<(), ExperimentError> {
+    if !force && path.exists() {
+        return Err(ExperimentError::WouldOverwrite { path: path.to_path_buf() });
+    }
+    Ok(())
+}
+
+/// Runs `opts.learner` on `opts.task` for `opts.trials` executions (the 3 teacher seeds
+/// included), saving the state to `opts.state` at every checkpoint and at the end.
+pub fn run_new(opts: &RunOptions) -> Result<Summary, ExperimentError> {
+    let t2 = Table2Config::full();
+    check_counts(opts.trials, opts.checkpoint_every, t2.seed_ramps.len() as u64)?;
+    check_overwrite(&opts.state, opts.force)?;
+    let (task, kind, seed) = (opts.task, opts.learner, opts.seed);
+    // Everything is checked and built before the first file is touched.
+    if task == Task::TwoD {
+        let mut plant = Thrower2d::new(RigidConfig::default())?;
+        let mut l =
+            Learner::<2, 18>::new(config_for::<18>(task, kind, seed, &t2)?, plant.bounds())?;
+        let removed = prepare_output_dir(&parent_dir(&opts.state))?;
+        l.seed(&mut plant, &ramps::<18>(&t2.seed_ramps, t2.seed_elbow_ratio, true))?;
+        drive(&mut l, &mut plant, opts.trials, &opts.state, opts.checkpoint_every)?;
+        summarize(&l, Some(opts.state.clone()), removed)
+    } else {
+        let mut plant = Thrower1d::new(RigidConfig::default())?;
+        let mut l =
+            Learner::<1, 12>::new(config_for::<12>(task, kind, seed, &t2)?, plant.bounds())?;
+        let removed = prepare_output_dir(&parent_dir(&opts.state))?;
+        l.seed(&mut plant, &ramps::<12>(&t2.seed_ramps, t2.seed_elbow_ratio, false))?;
+        drive(&mut l, &mut plant, opts.trials, &opts.state, opts.checkpoint_every)?;
+        summarize(&l, Some(opts.state.clone()), removed)
+    }
+}
+
+/// The shapes of learner this tool reads: (task dimension, action dimension).
+const SHAPES: [(usize, usize); 2] = [(1, 12), (2, 18)];
+
+/// Reads a saved state and checks its shape once, before it is decoded as that shape.
+fn read_shaped(path: &Path) -> Result<(Vec<u8>, (usize, usize)), ExperimentError> {
+    let bytes = read_state(path)?;
+    let h = peek_header(&bytes)?;
+    let shape = (h.task_dim, h.action_dim);
+    if !SHAPES.contains(&shape) {
+        return Err(ExperimentError::UnsupportedShape { task_dim: shape.0, action_dim: shape.1 });
+    }
+    Ok((bytes, shape))
+}
+
+fn resume_as<const N: usize, const A: usize, P: Plant<N, A>>(
+    bytes: &[u8],
+    mut plant: P,
+    output: &Path,
     trials: u64,
     checkpoint_every: u64,
 ) -> Result<Summary, ExperimentError> {
-    match load_learner::<1, 12>(state) {
-        Ok(mut l) => {
-            let mut plant = Thrower1d::new(RigidConfig::default())?;
-            drive(&mut l, &mut plant, trials, state, checkpoint_every)
-        }
-        Err(ExperimentError::Gfi(gfi_core::GfiError::DimensionMismatch { .. })) => {
-            let mut l = load_learner::<2, 18>(state)?;
-            let mut plant = Thrower2d::new(RigidConfig::default())?;
-            drive(&mut l, &mut plant, trials, state, checkpoint_every)
-        }
-        Err(e) => Err(e),
+    let mut l = Learner::<N, A>::from_bytes(bytes)?;
+    if trials < l.iteration() {
+        return Err(ExperimentError::InvalidSetting {
+            name: "trials",
+            value: trials.to_string(),
+            reason: format!("the state already holds {} executions", l.iteration()),
+        });
+    }
+    let removed = prepare_output_dir(&parent_dir(output))?;
+    drive(&mut l, &mut plant, trials, output, checkpoint_every)?;
+    summarize(&l, Some(output.to_path_buf()), removed)
+}
+
+/// Resumes the learner saved at `input` and runs it up to `trials` executions in all, saving
+/// to `output` (`None`: back to `input`). The input is replaced only by an atomic rename of a
+/// durable new state, so it survives any crash intact or fully updated. A different `output`
+/// that exists is replaced only with `force`.
+pub fn resume(
+    input: &Path,
+    output: Option<&Path>,
+    trials: u64,
+    checkpoint_every: u64,
+    force: bool,
+) -> Result<Summary, ExperimentError> {
+    check_counts(trials, checkpoint_every, 0)?;
+    let output = output.unwrap_or(input);
+    if output != input {
+        check_overwrite(output, force)?;
+    }
+    let (bytes, shape) = read_shaped(input)?;
+    match shape {
+        (1, 12) => resume_as::<1, 12, _>(
+            &bytes,
+            Thrower1d::new(RigidConfig::default())?,
+            output,
+            trials,
+            checkpoint_every,
+        ),
+        _ => resume_as::<2, 18, _>(
+            &bytes,
+            Thrower2d::new(RigidConfig::default())?,
+            output,
+            trials,
+            checkpoint_every,
+        ),
     }
 }
 
 /// Evaluates a saved learner's table on its task grid.
 pub fn evaluate(state: &Path) -> Result<Summary, ExperimentError> {
-    match load_learner::<1, 12>(state) {
-        Ok(l) => summarize(&l),
-        Err(ExperimentError::Gfi(gfi_core::GfiError::DimensionMismatch { .. })) => {
-            summarize(&load_learner::<2, 18>(state)?)
+    let (bytes, shape) = read_shaped(state)?;
+    match shape {
+        (1, 12) => summarize(&Learner::<1, 12>::from_bytes(&bytes)?, None, Vec::new()),
+        _ => summarize(&Learner::<2, 18>::from_bytes(&bytes)?, None, Vec::new()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::next_checkpoint;
+
+    #[test]
+    fn checkpoints_fall_on_multiples_of_the_interval_counting_the_seeds() {
+        let mut done = 3; // the teacher seeds
+        let mut saves = Vec::new();
+        while done < 120 {
+            done = next_checkpoint(done, 50, 120);
+            saves.push(done);
         }
-        Err(e) => Err(e),
+        assert_eq!(saves, vec![50, 100, 120]);
+        assert_eq!(next_checkpoint(100, 50, 1000), 150);
+        assert_eq!(next_checkpoint(u64::MAX - 1, u64::MAX, u64::MAX), u64::MAX);
     }
 }

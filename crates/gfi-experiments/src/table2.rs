@@ -97,11 +97,43 @@ impl Table2Config {
         Self { runs: 4, catch_up_max: 20_000, ..Self::full() }
     }
 
-    fn validate(&self) -> Result<(), ExperimentError> {
+    /// Checks every setting, including the learner configurations the runs will build (so
+    /// that a bad setting fails before anything is written or learned).
+    pub fn validate(&self) -> Result<(), ExperimentError> {
         let bad =
             |name: &'static str, value: f64| Err(ExperimentError::InvalidConfig { name, value });
         if self.runs == 0 {
             return bad("runs", 0.0);
+        }
+        if self.runs > 1 << 20 {
+            return bad("runs", self.runs as f64);
+        }
+        if self.catch_up_max > gfi_core::limits::MAX_ENTRIES as u64 {
+            return bad("catch_up_max", self.catch_up_max as f64);
+        }
+        // The teacher seeds must be valid actions: every setpoint within ±v_max.
+        let v_max = RigidConfig::default().v_max;
+        if !self.seed_elbow_ratio.is_finite() {
+            return bad("seed_elbow_ratio", self.seed_elbow_ratio);
+        }
+        let widest = self.seed_elbow_ratio.abs().max(1.0);
+        if let Some(&c) =
+            self.seed_ramps.iter().find(|c| !(c.is_finite() && c.abs() * widest <= v_max))
+        {
+            return bad("seed_ramps", c);
+        }
+        for (n, m, waist, region) in [
+            (1, 12, false, Region::new(vec![0.0], vec![2500.0])),
+            (2, 18, true, Region::new(vec![0.0, 0.0], vec![2500.0, 1200.0])),
+        ] {
+            let mut gfi = LearnerConfig::new(Method::Gfi(gfi_config(self)), region.clone(), 0);
+            gfi.validate(n, m)?;
+            gfi.goal =
+                GoalChoice::RangeExpansion { axis: 0, step_fraction: self.are_step_fraction };
+            gfi.validate(n, m)?;
+            let rfi = if waist { rfi_box::<18>(self, true)? } else { rfi_box::<12>(self, false)? };
+            LearnerConfig::new(Method::Rfi(RfiConfig { sampling: rfi }), region, 0)
+                .validate(n, m)?;
         }
         if self.tries < self.seed_ramps.len() as u64 + 1 {
             return bad("tries", self.tries as f64);
@@ -256,7 +288,10 @@ pub(crate) fn ramps<const A: usize>(c: &[f64], elbow_ratio: f64, waist: bool) ->
 }
 
 /// The RFI sampling box.
-pub(crate) fn rfi_box<const A: usize>(cfg: &Table2Config, waist: bool) -> ActionBounds {
+pub(crate) fn rfi_box<const A: usize>(
+    cfg: &Table2Config,
+    waist: bool,
+) -> Result<ActionBounds, ExperimentError> {
     let mut lower = vec![cfg.rfi_arm_box[0]; A];
     let mut upper = vec![cfg.rfi_arm_box[1]; A];
     if waist {
@@ -265,7 +300,7 @@ pub(crate) fn rfi_box<const A: usize>(cfg: &Table2Config, waist: bool) -> Action
             upper[k] = cfg.rfi_waist_box[1];
         }
     }
-    ActionBounds { lower, upper }
+    Ok(ActionBounds::new(lower, upper)?)
 }
 
 /// The GFI configuration of a Table 2 run.
@@ -294,7 +329,7 @@ fn run_one<const N: usize, const A: usize, P: Plant<N, A> + Clone>(
     let method = match which {
         Which::Gfi | Which::GfiAre => Method::Gfi(gfi_config(cfg)),
         Which::Moore => Method::Moore(MooreConfig::default()),
-        Which::Rfi => Method::Rfi(RfiConfig { sampling: rfi_box::<A>(cfg, waist) }),
+        Which::Rfi => Method::Rfi(RfiConfig { sampling: rfi_box::<A>(cfg, waist)? }),
     };
     let mut lc = LearnerConfig::new(method, region.clone(), cfg.master_seed);
     lc.stream_index = stream;

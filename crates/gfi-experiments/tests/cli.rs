@@ -1,8 +1,10 @@
 //! The `gfi` command-line tool: bad arguments give a message and a non-zero exit; a run
-//! interrupted and resumed saves the same bytes as an uninterrupted one; evaluate reads it.
+//! interrupted and resumed saves the same bytes as an uninterrupted one; evaluate reads it; no
+//! subcommand panics on a closed pipe or a full device; files are never silently replaced;
+//! stale temporary files are cleaned; nothing is created before the arguments are checked.
 
-use std::path::PathBuf;
-use std::process::Command;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
 
 fn gfi() -> Command {
     Command::new(env!("CARGO_BIN_EXE_gfi"))
@@ -20,6 +22,7 @@ fn bad_arguments_fail_cleanly() {
         vec!["run", "--task", "3d"],
         vec!["run", "--task", "1d-5k", "--learner", "magic"],
         vec!["run", "--task", "1d-5k", "--trials", "-4"],
+        vec!["run", "--task", "1d-5k", "--trials=-4"],
         vec!["evaluate"],
         vec!["frobnicate"],
     ] {
@@ -56,4 +59,282 @@ fn resumed_run_saves_the_same_state_as_an_uninterrupted_one() {
     for d in [a, b] {
         std::fs::remove_dir_all(d).unwrap();
     }
+}
+
+#[test]
+fn negative_numbers_get_the_same_message_with_and_without_equals() {
+    let msg = |args: &[&str]| {
+        let out = gfi().args(args).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        String::from_utf8_lossy(&out.stderr).lines().next().unwrap_or_default().to_owned()
+    };
+    for (flag, sub) in [("--trials", "run"), ("--seed", "run"), ("--checkpoint-every", "run")] {
+        let spaced = msg(&[sub, "--task", "2d", flag, "-4"]);
+        let joined = msg(&[sub, "--task", "2d", &format!("{flag}=-4")]);
+        assert_eq!(spaced, joined);
+        assert!(spaced.contains("`-4` is not a non-negative integer"), "{spaced}");
+    }
+    let spaced = msg(&["table2", "--runs", "-1"]);
+    assert_eq!(spaced, msg(&["table2", "--runs=-1"]));
+}
+
+/// The three ways output can fail: a pipe whose reader is gone, standard output on a full
+/// device, standard error on a full device.
+#[derive(Debug, Clone, Copy)]
+enum Fault {
+    ClosedPipe,
+    FullStdout,
+    FullStderr,
+}
+
+fn spawn_with(args: &[&str], fault: Fault) -> Child {
+    let mut c = gfi();
+    c.args(args).stdin(Stdio::null());
+    let full = || std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap();
+    match fault {
+        Fault::ClosedPipe => {
+            let (reader, writer) = std::io::pipe().unwrap();
+            drop(reader); // closed before the child starts: its first write fails
+            c.stdout(writer).stderr(Stdio::piped());
+        }
+        Fault::FullStdout => {
+            c.stdout(full()).stderr(Stdio::piped());
+        }
+        Fault::FullStderr => {
+            c.stdout(Stdio::null()).stderr(full());
+        }
+    }
+    c.spawn().unwrap()
+}
+
+fn check_fault(args: &[&str], fault: Fault, out: &Output) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    let code = out.status.code();
+    assert!(!err.contains("panicked"), "{args:?} {fault:?} panicked: {err}");
+    assert_ne!(code, Some(101), "{args:?} {fault:?}: Rust's panic status");
+    assert!(code.is_some(), "{args:?} {fault:?} died by a signal: {:?}", out.status);
+    match fault {
+        // The quiet exit of a Unix tool whose reader went away.
+        Fault::ClosedPipe => assert_eq!(code, Some(141), "{args:?}: {err}"),
+        Fault::FullStdout => {
+            assert_eq!(code, Some(1), "{args:?}");
+            assert!(err.contains("error: cannot write to standard output"), "{args:?}: {err}");
+        }
+        // Nothing can be reported; a command that had something to say on stderr fails, one
+        // that had not succeeds; either way no panic.
+        Fault::FullStderr => assert!(matches!(code, Some(0 | 1)), "{args:?}: {code:?}"),
+    }
+}
+
+#[test]
+fn no_subcommand_panics_on_a_closed_pipe_or_a_full_device() {
+    let d = tmp("faults");
+    let seed_dir = d.join("seed-run");
+    let made = gfi()
+        .args(["run", "--task", "1d-2.5k", "--trials", "20", "--out"])
+        .arg(&seed_dir)
+        .output()
+        .unwrap();
+    assert!(made.status.success());
+    let state = seed_dir.join("learner.gfi").to_string_lossy().into_owned();
+    let mut cases: Vec<(Fault, Vec<String>)> = Vec::new();
+    for (i, fault) in
+        [Fault::ClosedPipe, Fault::FullStdout, Fault::FullStderr].into_iter().enumerate()
+    {
+        let path = |name: &str| d.join(format!("{name}-{i}")).to_string_lossy().into_owned();
+        let owned = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<String>>();
+        cases.push((fault, owned(&["evaluate", "--state", &state])));
+        cases.push((
+            fault,
+            owned(&["run", "--task", "1d-2.5k", "--trials", "10", "--out", &path("run")]),
+        ));
+        cases.push((
+            fault,
+            owned(&["resume", "--state", &state, "--trials", "30", "--out", &path("resumed")]),
+        ));
+        cases.push((fault, owned(&["--help"])));
+        cases.push((
+            fault,
+            owned(&[
+                "table2",
+                "--quick",
+                "--runs",
+                "1",
+                "--catch-up-max",
+                "200",
+                "--out",
+                &path("t2"),
+            ]),
+        ));
+    }
+    // Start every case (the Table 2 ones take seconds each), then collect them.
+    let children: Vec<(Fault, Vec<String>, Child)> = cases
+        .into_iter()
+        .map(|(fault, args)| {
+            let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+            let child = spawn_with(&refs, fault);
+            (fault, args, child)
+        })
+        .collect();
+    for (fault, args, child) in children {
+        let out = child.wait_with_output().unwrap();
+        let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+        check_fault(&refs, fault, &out);
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn run_refuses_to_replace_a_state_unless_forced() {
+    let d = tmp("force");
+    let run = |extra: &[&str]| {
+        gfi()
+            .args(["run", "--task", "1d-5k", "--trials", "12", "--out"])
+            .arg(&d)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    assert!(run(&[]).status.success());
+    let before = std::fs::read(d.join("learner.gfi")).unwrap();
+    let again = run(&["--seed", "2"]);
+    assert_eq!(again.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&again.stderr).contains("exists; pass --force"));
+    assert_eq!(std::fs::read(d.join("learner.gfi")).unwrap(), before, "the state was replaced");
+    assert!(run(&["--seed", "2", "--force"]).status.success());
+    assert_ne!(std::fs::read(d.join("learner.gfi")).unwrap(), before);
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn resume_writes_to_out_keeps_the_input_and_says_where_it_saved() {
+    let d = tmp("resume-out");
+    assert!(
+        gfi()
+            .args(["run", "--task", "2d", "--trials", "20", "--out"])
+            .arg(&d)
+            .output()
+            .unwrap()
+            .status
+            .success()
+    );
+    let input = d.join("learner.gfi");
+    let before = std::fs::read(&input).unwrap();
+    let out_path = d.join("longer.gfi");
+    let out = gfi()
+        .args(["resume", "--trials", "40", "--state"])
+        .arg(&input)
+        .arg("--out")
+        .arg(&out_path)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains(&format!("state saved to {}", out_path.display())), "{err}");
+    assert_eq!(std::fs::read(&input).unwrap(), before, "the input changed");
+    let eval = gfi().args(["evaluate", "--state"]).arg(&out_path).output().unwrap();
+    assert!(String::from_utf8_lossy(&eval.stdout).starts_with("iterations 40 entries 40"));
+    // A second resume to the same --out refuses to replace it without --force.
+    let again = gfi()
+        .args(["resume", "--trials", "50", "--state"])
+        .arg(&input)
+        .arg("--out")
+        .arg(&out_path)
+        .output()
+        .unwrap();
+    assert_eq!(again.status.code(), Some(1));
+    // Without --out the input itself is updated (atomically).
+    let inplace = gfi().args(["resume", "--trials", "30", "--state"]).arg(&input).output().unwrap();
+    assert!(inplace.status.success());
+    assert!(
+        String::from_utf8_lossy(&inplace.stderr)
+            .contains(&format!("state saved to {}", input.display()))
+    );
+    // Fewer trials than the state holds is refused.
+    let fewer = gfi().args(["resume", "--trials", "5", "--state"]).arg(&input).output().unwrap();
+    assert_eq!(fewer.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&fewer.stderr).contains("already holds 30 executions"));
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn stale_temporary_files_of_a_killed_run_are_removed_on_the_next_start() {
+    let d = tmp("stale");
+    std::fs::create_dir_all(&d).unwrap();
+    // Pid 999999999 is above Linux's largest (2^22), so no live process owns it.
+    let stale = d.join(".learner.gfi.tmp-999999999");
+    std::fs::write(&stale, b"half a state").unwrap();
+    let unrelated = d.join("notes.tmp-999999999");
+    std::fs::write(&unrelated, b"not ours").unwrap();
+    let out =
+        gfi().args(["run", "--task", "1d-5k", "--trials", "10", "--out"]).arg(&d).output().unwrap();
+    assert!(out.status.success());
+    assert!(!stale.exists(), "the stale temporary file is still there");
+    assert!(unrelated.exists(), "a file not named as our temporaries was removed");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("removed a stale temporary file"));
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn nothing_is_created_before_the_arguments_are_checked() {
+    let d = tmp("nothing");
+    let nested = d.join("a/b");
+    for args in [
+        vec!["run", "--task", "1d-5k", "--trials", "2", "--out"],
+        vec!["run", "--task", "1d-5k", "--checkpoint-every", "0", "--out"],
+        vec!["table2", "--runs", "0", "--out"],
+        vec!["table2", "--local-candidates", "0", "--combination-candidates", "0", "--out"],
+        vec!["table2", "--seed-elbow-ratio", "1e6", "--out"],
+        vec!["table2", "--local-candidates", "100000000000", "--out"],
+    ] {
+        let out = gfi().args(&args).arg(&nested).output().unwrap();
+        assert!(!out.status.success(), "{args:?}");
+        assert!(!d.exists(), "{args:?} created {}", d.display());
+    }
+}
+
+#[test]
+fn table2_checks_its_output_directory_before_it_learns() {
+    let d = tmp("unwritable");
+    std::fs::create_dir_all(&d).unwrap();
+    let file = d.join("a-file");
+    std::fs::write(&file, b"x").unwrap();
+    // A directory under a regular file cannot be made, whoever runs the test. With 2000 runs
+    // a row, learning first would take many minutes; the check fails at once.
+    let out =
+        gfi().args(["table2", "--runs", "2000", "--out"]).arg(file.join("out")).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("create directory"), "{err}");
+    assert!(out.stdout.is_empty());
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn a_state_of_an_unknown_shape_is_reported_as_such() {
+    use gfi_core::{ActionBounds, Learner, LearnerConfig, Method, Region, RfiConfig};
+    let d = tmp("shape");
+    std::fs::create_dir_all(&d).unwrap();
+    let b = ActionBounds::uniform(3, 0.0, 1.0).unwrap();
+    let cfg = LearnerConfig::new(
+        Method::Rfi(RfiConfig { sampling: b.clone() }),
+        Region::new(vec![0.0], vec![1.0]),
+        1,
+    );
+    let l = Learner::<1, 3>::new(cfg, b).unwrap();
+    let path = d.join("odd.gfi");
+    std::fs::write(&path, l.to_bytes().unwrap()).unwrap();
+    for sub in ["evaluate", "resume"] {
+        let mut c = gfi();
+        c.args([sub, "--state"]).arg(&path);
+        if sub == "resume" {
+            c.args(["--trials", "10"]);
+        }
+        let out = c.output().unwrap();
+        assert_eq!(out.status.code(), Some(1));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("1-d results and 3-d actions"), "{sub}: {err}");
+    }
+    assert!(Path::new(&path).exists());
+    std::fs::remove_dir_all(&d).unwrap();
 }

@@ -12,7 +12,7 @@ use std::path::PathBuf;
 struct Sum;
 impl Plant<1, 3> for Sum {
     fn bounds(&self) -> ActionBounds {
-        ActionBounds::uniform(3, -1.0, 1.0)
+        ActionBounds::uniform(3, -1.0, 1.0).unwrap()
     }
     fn execute(&mut self, a: &[f64; 3]) -> Result<Outcome<1>, PlantFailure> {
         Ok(Outcome { result: [a.iter().sum()], effort: a.iter().map(|v| v * v).sum() })

@@ -38,12 +38,14 @@ pub use model::{RigidConfig, STEPS, Throw, ThrowGradient};
 #[derive(Debug, Clone, PartialEq)]
 pub struct Thrower1d {
     config: RigidConfig,
+    bounds: ActionBounds,
 }
 
 /// The 2-d thrower: waist, shoulder and elbow, 18-d action, result = landing point (mm).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Thrower2d {
     config: RigidConfig,
+    bounds: ActionBounds,
 }
 
 macro_rules! thrower_impl {
@@ -52,7 +54,16 @@ macro_rules! thrower_impl {
             /// A thrower with `config` (checked).
             pub fn new(config: RigidConfig) -> Result<Self, ThrowError> {
                 config.validate()?;
-                Ok(Self { config })
+                // ±v_max with v_max finite and > 0 (just validated): always valid bounds.
+                let bounds =
+                    ActionBounds::uniform($a, -config.v_max, config.v_max).map_err(|_| {
+                        ThrowError::InvalidConfig {
+                            name: "v_max",
+                            value: config.v_max,
+                            reason: "must give valid action bounds",
+                        }
+                    })?;
+                Ok(Self { config, bounds })
             }
 
             /// The model parameters.
@@ -93,7 +104,7 @@ macro_rules! thrower_impl {
 
         impl Plant<$n, $a> for $ty {
             fn bounds(&self) -> ActionBounds {
-                ActionBounds::uniform($a, -self.config.v_max, self.config.v_max)
+                self.bounds.clone()
             }
             fn execute(&mut self, action: &[f64; $a]) -> Result<Outcome<$n>, PlantFailure> {
                 match self.throw(action) {

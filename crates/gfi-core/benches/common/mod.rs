@@ -20,7 +20,7 @@ pub(crate) struct Cheap<const N: usize, const M: usize>;
 
 impl<const N: usize, const M: usize> Plant<N, M> for Cheap<N, M> {
     fn bounds(&self) -> ActionBounds {
-        ActionBounds::uniform(M, -6.0, 6.0)
+        ActionBounds::uniform(M, -6.0, 6.0).unwrap()
     }
     fn execute(&mut self, a: &[f64; M]) -> Result<Outcome<N>, PlantFailure> {
         let result = std::array::from_fn(|k| {

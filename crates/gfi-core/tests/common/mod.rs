@@ -39,7 +39,7 @@ impl<const N: usize, const M: usize> Linear<N, M> {
 
 impl<const N: usize, const M: usize> Plant<N, M> for Linear<N, M> {
     fn bounds(&self) -> ActionBounds {
-        ActionBounds::uniform(M, -self.bound, self.bound)
+        ActionBounds::uniform(M, -self.bound, self.bound).unwrap()
     }
     fn execute(&mut self, a: &[f64; M]) -> Result<Outcome<N>, PlantFailure> {
         let x = SVector::<f64, M>::from_column_slice(a);

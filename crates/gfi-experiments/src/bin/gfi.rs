@@ -1,14 +1,76 @@
-//! `gfi`: the command-line tool. `gfi table2` reproduces the paper's Table 2.
-#![allow(clippy::print_stdout, clippy::print_stderr)]
+//! `gfi`: the command-line tool. `gfi table2` reproduces the paper's Table 2; `run`, `resume`
+//! and `evaluate` work on one learner's saved state.
+//!
+//! It never panics on its output: a closed pipe on standard output (`gfi … | head`) ends it
+//! quietly with status 141 (128 + SIGPIPE, what a shell reports for Unix tools killed by the
+//! signal); any other failure to write (a full device) is reported on standard error with
+//! status 1; a failure to write standard error itself turns a success into status 1. Usage
+//! errors exit with status 2. Arguments are checked before anything is created on disk.
 
-use std::path::PathBuf;
+use std::io::{self, Write};
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use clap::{Parser, Subcommand};
-use gfi_experiments::single::{self, LearnerKind, Task};
+use gfi_experiments::persist::prepare_output_dir;
+use gfi_experiments::single::{self, LearnerKind, RunOptions, Task};
 use gfi_experiments::table2::{self, Table2Config};
 use gfi_experiments::{ExperimentError, report};
+
+/// Exit status for a closed standard output.
+const EXIT_CLOSED_PIPE: u8 = 141;
+
+/// Set when a message could not be written to standard error.
+static STDERR_FAILED: AtomicBool = AtomicBool::new(false);
+
+/// Why the tool stops early.
+enum Stop {
+    /// Standard output was closed by its reader.
+    ClosedPipe,
+    /// A failure, reported on standard error.
+    Failed(String),
+}
+
+impl From<ExperimentError> for Stop {
+    fn from(e: ExperimentError) -> Self {
+        Stop::Failed(e.to_string())
+    }
+}
+
+/// Writes `text` to standard output and flushes it.
+fn say(text: &str) -> Result<(), Stop> {
+    let mut out = io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == io::ErrorKind::BrokenPipe => Err(Stop::ClosedPipe),
+        Err(e) => Err(Stop::Failed(format!("cannot write to standard output: {e}"))),
+    }
+}
+
+/// Writes a line to standard error; a failure is remembered, not fatal.
+fn note(line: &str) {
+    let mut err = io::stderr().lock();
+    if writeln!(err, "{line}").and_then(|()| err.flush()).is_err() {
+        STDERR_FAILED.store(true, Ordering::Relaxed);
+    }
+}
+
+fn non_negative_integer(s: &str) -> Result<u64, String> {
+    s.parse::<u64>().map_err(|_| format!("`{s}` is not a non-negative integer"))
+}
+
+fn count(s: &str) -> Result<usize, String> {
+    s.parse::<usize>().map_err(|_| format!("`{s}` is not a non-negative integer"))
+}
+
+fn number(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        _ => Err(format!("`{s}` is not a finite number")),
+    }
+}
 
 #[derive(Parser)]
 #[command(name = "gfi", about = "Guided Table Fill In: reproduce the paper's experiments")]
@@ -19,40 +81,44 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// The paper's Table 2 (rigid throwers).
+    /// The paper's Table 2 (rigid throwers): writes results.json, report.md and the figures
+    /// (PNG and SVG) into the output directory and prints the report.
     Table2 {
         /// The quick variant (4 runs per cell, catch-up to 20k tries).
         #[arg(long)]
         quick: bool,
         /// Runs per cell (overrides the variant's).
-        #[arg(long)]
+        #[arg(long, value_parser = count, allow_negative_numbers = true)]
         runs: Option<usize>,
+        /// Largest random fill-in run of the catch-up search, in tries (overrides the variant's).
+        #[arg(long, value_parser = non_negative_integer, allow_negative_numbers = true)]
+        catch_up_max: Option<u64>,
         /// Master seed.
-        #[arg(long)]
+        #[arg(long, value_parser = non_negative_integer, allow_negative_numbers = true)]
         seed: Option<u64>,
-        /// Output directory.
+        /// Output directory (created; checked writable before the run starts).
         #[arg(long, default_value = "target/table2")]
         out: PathBuf,
         /// Revision recorded in the report.
         #[arg(long, default_value = "unknown")]
         revision: String,
-        /// Worker threads (default: all cores).
-        #[arg(long)]
+        /// Worker threads; 0 or absent: one per core. Results do not depend on it.
+        #[arg(long, value_parser = count, allow_negative_numbers = true)]
         threads: Option<usize>,
         /// Scale on the probability-of-success spread.
-        #[arg(long)]
+        #[arg(long, value_parser = number, allow_negative_numbers = true)]
         spread_scale: Option<f64>,
         /// ARE step as a fraction of the range.
-        #[arg(long)]
+        #[arg(long, value_parser = number, allow_negative_numbers = true)]
         are_step: Option<f64>,
         /// Teacher seeds' elbow ramp as a multiple of the shoulder ramp.
-        #[arg(long)]
+        #[arg(long, value_parser = number, allow_negative_numbers = true)]
         seed_elbow_ratio: Option<f64>,
         /// Local-modification candidates per iteration.
-        #[arg(long)]
+        #[arg(long, value_parser = count, allow_negative_numbers = true)]
         local_candidates: Option<usize>,
         /// Combination candidates per iteration.
-        #[arg(long)]
+        #[arg(long, value_parser = count, allow_negative_numbers = true)]
         combination_candidates: Option<usize>,
     },
     /// Run one learner on one task and save its state.
@@ -63,30 +129,41 @@ enum Command {
         /// Learner: gfi, gfi-are, rfi or moore.
         #[arg(long, value_parser = parse_learner, default_value = "gfi")]
         learner: LearnerKind,
-        /// Executions in all, the 3 teacher seeds included.
-        #[arg(long, default_value_t = 200)]
+        /// Executions in all, the 3 teacher seeds included (so at least 3).
+        #[arg(long, default_value_t = 200, value_parser = non_negative_integer, allow_negative_numbers = true)]
         trials: u64,
         /// Master seed.
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, default_value_t = 1, value_parser = non_negative_integer, allow_negative_numbers = true)]
         seed: u64,
         /// Output directory (the state goes to DIR/learner.gfi).
         #[arg(long, default_value = "target/gfi-run")]
         out: PathBuf,
-        /// Save a checkpoint every this many executions.
-        #[arg(long, default_value_t = 50)]
+        /// Save after every multiple of this many executions, counted from the start with the
+        /// teacher seeds (50: after 50, 100, …), and at the end.
+        #[arg(long, default_value_t = 50, value_parser = non_negative_integer, allow_negative_numbers = true)]
         checkpoint_every: u64,
+        /// Replace an existing state in DIR.
+        #[arg(long)]
+        force: bool,
     },
     /// Resume a saved learner and run it up to a number of executions in all.
     Resume {
         /// The saved state.
         #[arg(long)]
         state: PathBuf,
-        /// Executions in all.
-        #[arg(long)]
+        /// Executions in all, the ones already in the state included.
+        #[arg(long, value_parser = non_negative_integer, allow_negative_numbers = true)]
         trials: u64,
-        /// Save a checkpoint every this many executions.
-        #[arg(long, default_value_t = 50)]
+        /// Where to save (default: over the input, which is kept until the new state is
+        /// durable on disk).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Save after every multiple of this many executions in all (seeds included).
+        #[arg(long, default_value_t = 50, value_parser = non_negative_integer, allow_negative_numbers = true)]
         checkpoint_every: u64,
+        /// Replace an existing file at --out.
+        #[arg(long)]
+        force: bool,
     },
     /// Evaluate a saved learner's table on its task grid.
     Evaluate {
@@ -104,32 +181,94 @@ fn parse_learner(s: &str) -> Result<LearnerKind, String> {
     LearnerKind::parse(s).ok_or_else(|| format!("unknown learner `{s}` (gfi, gfi-are, rfi, moore)"))
 }
 
-fn report_summary(r: Result<single::Summary, ExperimentError>) -> ExitCode {
-    match r {
-        Ok(s) => {
-            println!(
-                "iterations {} entries {} performance {:.3} (error {:.3} mm, effort {:.3})",
-                s.iterations,
-                s.entries,
-                s.performance.penalty,
-                s.performance.error,
-                s.performance.effort
-            );
-            ExitCode::SUCCESS
-        }
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::FAILURE
-        }
+fn print_summary(s: &single::Summary) -> Result<(), Stop> {
+    for p in &s.removed_stale {
+        note(&format!("removed a stale temporary file of a killed run: {}", p.display()));
     }
+    say(&format!(
+        "iterations {} entries {} performance {:.3} (error {:.3} mm, effort {:.3})\n",
+        s.iterations, s.entries, s.performance.penalty, s.performance.error, s.performance.effort
+    ))?;
+    if let Some(p) = &s.saved_to {
+        note(&format!("state saved to {}", p.display()));
+    }
+    Ok(())
 }
 
-fn main() -> ExitCode {
-    let cli = Cli::parse();
-    match cli.command {
+#[allow(clippy::too_many_arguments)]
+fn table2_command(
+    quick: bool,
+    runs: Option<usize>,
+    catch_up_max: Option<u64>,
+    seed: Option<u64>,
+    out: &Path,
+    revision: &str,
+    threads: Option<usize>,
+    knobs: [Option<f64>; 3],
+    candidates: [Option<usize>; 2],
+) -> Result<(), Stop> {
+    let mut cfg = if quick { Table2Config::quick() } else { Table2Config::full() };
+    if let Some(r) = runs {
+        cfg.runs = r;
+    }
+    if let Some(m) = catch_up_max {
+        cfg.catch_up_max = m;
+    }
+    if let Some(s) = seed {
+        cfg.master_seed = s;
+    }
+    let [spread_scale, are_step, seed_elbow_ratio] = knobs;
+    if let Some(v) = spread_scale {
+        cfg.spread_scale = v;
+    }
+    if let Some(v) = are_step {
+        cfg.are_step_fraction = v;
+    }
+    if let Some(v) = seed_elbow_ratio {
+        cfg.seed_elbow_ratio = v;
+    }
+    let [local, combination] = candidates;
+    if let Some(v) = local {
+        cfg.local_candidates = v;
+    }
+    if let Some(v) = combination {
+        cfg.combination_candidates = v;
+    }
+    // Settings first, then the directory, then the run.
+    cfg.validate()?;
+    for p in prepare_output_dir(out)? {
+        note(&format!("removed a stale temporary file of a killed run: {}", p.display()));
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .map_err(|e| Stop::Failed(format!("cannot start {threads:?} worker threads: {e}")))?;
+    let start = Instant::now();
+    // Drawn on stderr, and hidden by indicatif when stderr is not a terminal.
+    let bar = indicatif::ProgressBar::new(table2::job_count(&cfg));
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} learner runs [{elapsed}]")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let result = pool.install(|| table2::run_with_progress(&cfg, &|| bar.inc(1)));
+    bar.finish_and_clear();
+    let table = result?;
+    let wall = start.elapsed().as_secs_f64();
+    report::write_outputs(&table, out, revision, wall)?;
+    say(&report::markdown(&table, revision, wall))?;
+    note(&format!(
+        "wrote {d}/results.json, {d}/report.md and the figures in {wall:.1} s",
+        d = out.display()
+    ));
+    Ok(())
+}
+
+fn run(command: Command) -> Result<(), Stop> {
+    match command {
         Command::Table2 {
             quick,
             runs,
+            catch_up_max,
             seed,
             out,
             revision,
@@ -139,81 +278,64 @@ fn main() -> ExitCode {
             seed_elbow_ratio,
             local_candidates,
             combination_candidates,
-        } => {
-            let mut cfg = if quick { Table2Config::quick() } else { Table2Config::full() };
-            if let Some(r) = runs {
-                cfg.runs = r;
+        } => table2_command(
+            quick,
+            runs,
+            catch_up_max,
+            seed,
+            &out,
+            &revision,
+            threads,
+            [spread_scale, are_step, seed_elbow_ratio],
+            [local_candidates, combination_candidates],
+        ),
+        Command::Run { task, learner, trials, seed, out, checkpoint_every, force } => {
+            let opts = RunOptions {
+                task,
+                learner,
+                trials,
+                seed,
+                state: out.join("learner.gfi"),
+                checkpoint_every,
+                force,
+            };
+            print_summary(&single::run_new(&opts)?)
+        }
+        Command::Resume { state, trials, out, checkpoint_every, force } => {
+            print_summary(&single::resume(&state, out.as_deref(), trials, checkpoint_every, force)?)
+        }
+        Command::Evaluate { state } => print_summary(&single::evaluate(&state)?),
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            // Help and version go to standard output, usage errors to standard error.
+            let code = e.exit_code();
+            let text = e.render().to_string();
+            if e.use_stderr() {
+                note(text.trim_end());
+                return ExitCode::from(code as u8);
             }
-            if let Some(s) = seed {
-                cfg.master_seed = s;
-            }
-            if let Some(v) = spread_scale {
-                cfg.spread_scale = v;
-            }
-            if let Some(v) = are_step {
-                cfg.are_step_fraction = v;
-            }
-            if let Some(v) = seed_elbow_ratio {
-                cfg.seed_elbow_ratio = v;
-            }
-            if let Some(v) = local_candidates {
-                cfg.local_candidates = v;
-            }
-            if let Some(v) = combination_candidates {
-                cfg.combination_candidates = v;
-            }
-            if let Some(n) = threads
-                && let Err(e) = rayon::ThreadPoolBuilder::new().num_threads(n).build_global()
-            {
-                eprintln!("error: cannot set {n} threads: {e}");
-                return ExitCode::from(2);
-            }
-            let start = Instant::now();
-            // Drawn on stderr, and hidden by indicatif when stderr is not a terminal.
-            let bar = indicatif::ProgressBar::new(table2::job_count(&cfg));
-            bar.set_style(
-                indicatif::ProgressStyle::with_template(
-                    "{bar:40} {pos}/{len} learner runs [{elapsed}]",
-                )
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-            );
-            let result = table2::run_with_progress(&cfg, &|| bar.inc(1));
-            bar.finish_and_clear();
-            let table = match result {
-                Ok(t) => t,
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    return ExitCode::FAILURE;
+            return match say(&text) {
+                Ok(()) => ExitCode::from(code as u8),
+                Err(Stop::ClosedPipe) => ExitCode::from(EXIT_CLOSED_PIPE),
+                Err(Stop::Failed(m)) => {
+                    note(&format!("error: {m}"));
+                    ExitCode::FAILURE
                 }
             };
-            let wall = start.elapsed().as_secs_f64();
-            if let Err(e) = report::write_outputs(&table, &out, &revision, wall) {
-                eprintln!("error: {e}");
-                return ExitCode::FAILURE;
-            }
-            print!("{}", report::markdown(&table, &revision, wall));
-            eprintln!(
-                "wrote {}/results.json and {}/report.md in {wall:.1} s",
-                out.display(),
-                out.display()
-            );
-            ExitCode::SUCCESS
         }
-        Command::Run { task, learner, trials, seed, out, checkpoint_every } => {
-            if let Err(source) = std::fs::create_dir_all(&out) {
-                eprintln!("error: cannot create {}: {source}", out.display());
-                return ExitCode::FAILURE;
-            }
-            let state = out.join("learner.gfi");
-            let r = single::run_new(task, learner, trials, seed, &state, checkpoint_every);
-            if r.is_ok() {
-                eprintln!("state saved to {}", state.display());
-            }
-            report_summary(r)
+    };
+    match run(cli.command) {
+        Ok(()) if STDERR_FAILED.load(Ordering::Relaxed) => ExitCode::FAILURE,
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Stop::ClosedPipe) => ExitCode::from(EXIT_CLOSED_PIPE),
+        Err(Stop::Failed(m)) => {
+            note(&format!("error: {m}"));
+            ExitCode::FAILURE
         }
-        Command::Resume { state, trials, checkpoint_every } => {
-            report_summary(single::resume(&state, trials, checkpoint_every))
-        }
-        Command::Evaluate { state } => report_summary(single::evaluate(&state)),
     }
 }
