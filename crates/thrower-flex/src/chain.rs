@@ -1,0 +1,525 @@
+//! The fixed-size chain: the equations of motion of notes §2.3 for a const number of segments
+//! N, on the stack, allocation-free — the thrower's hot path.
+//!
+//! With Φ = Θ̇ and the clamp moving as (r₀(t), φ(t)):
+//!
+//! A(Θ) Φ̇ = b(Θ, Φ, t),  A_jk = h² a_jk cos(θ_j − θ_k),
+//! b_j = −h² Σ_k a_jk sin(θ_j − θ_k) Φ_k² + h s_j e⊥(θ_j)·(g − r̈₀)
+//!       − k (κ_j Δ_j − κ_{j+1} Δ_{j+1}) − c (κ_j Δ̇_j − κ_{j+1} Δ̇_{j+1}),
+//!
+//! Δ_j = θ_j − θ_{j−1} (θ₀ ≡ φ), κ₁ the clamp factor, κ_{N+1} = 0. A is symmetric positive
+//! definite and is solved by Cholesky. Variant P keeps rows 2..N with θ₁ = φ, Φ₁ = φ̇, Φ̇₁ = φ̈
+//! known (the column of θ̈₁ moves to the right-hand side), so the integrated state has
+//! 2(N − 1) components (4 at N = 3, the paper's).
+
+use gfi_ode::State;
+use nalgebra::SMatrix;
+
+use crate::base::BaseState;
+use crate::error::FlexError;
+use crate::model::ChainSpec;
+use crate::params::{CupFace, MassModel};
+
+/// The integrated state: the free angles θ and their rates Φ (rad, rad/s).
+///
+/// Stored as one contiguous buffer of 2N numbers; variant P leaves the first two unused and
+/// shows the integrator only the 2(N − 1) free components.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ChainState<const N: usize> {
+    buf: SMatrix<f64, N, 2>,
+    first: usize,
+}
+
+impl<const N: usize> ChainState<N> {
+    /// A state from all N angles and rates; components before `first` (the imposed segment of
+    /// variant P) are ignored.
+    pub fn new(first: usize, theta: &[f64; N], omega: &[f64; N]) -> Self {
+        let mut s = Self { buf: SMatrix::zeros(), first };
+        for j in first..N {
+            s.set_theta(j, theta[j]);
+            s.set_omega(j, omega[j]);
+        }
+        s
+    }
+
+    /// Index of the first free segment.
+    pub fn first(&self) -> usize {
+        self.first
+    }
+
+    /// Angle of free segment `j` (0-based, `j ≥ first`).
+    #[inline(always)]
+    pub fn theta(&self, j: usize) -> f64 {
+        self.buf.as_slice()[j + self.first]
+    }
+
+    /// Rate of free segment `j`.
+    #[inline(always)]
+    pub fn omega(&self, j: usize) -> f64 {
+        self.buf.as_slice()[N + j]
+    }
+
+    /// Sets the angle of free segment `j`.
+    #[inline(always)]
+    pub fn set_theta(&mut self, j: usize, v: f64) {
+        let f = self.first;
+        self.buf.as_mut_slice()[j + f] = v;
+    }
+
+    /// Sets the rate of free segment `j`.
+    #[inline(always)]
+    pub fn set_omega(&mut self, j: usize, v: f64) {
+        self.buf.as_mut_slice()[N + j] = v;
+    }
+
+    /// All N angles and rates, the imposed ones taken from the clamp.
+    #[inline(always)]
+    pub fn full(&self, base: &BaseState) -> ([f64; N], [f64; N]) {
+        let mut th = [0.0; N];
+        let mut om = [0.0; N];
+        for j in 0..N {
+            if j < self.first {
+                th[j] = base.phi;
+                om[j] = base.phi_dot;
+            } else {
+                th[j] = self.theta(j);
+                om[j] = self.omega(j);
+            }
+        }
+        (th, om)
+    }
+}
+
+impl<const N: usize> State for ChainState<N> {
+    #[inline(always)]
+    fn as_slice(&self) -> &[f64] {
+        &self.buf.as_slice()[2 * self.first..]
+    }
+    #[inline(always)]
+    fn as_mut_slice(&mut self) -> &mut [f64] {
+        let f = 2 * self.first;
+        &mut self.buf.as_mut_slice()[f..]
+    }
+}
+
+/// In-place Cholesky factorisation A = L Lᵀ of the block [first, N) of a symmetric matrix (its
+/// lower triangle is read and overwritten by L). Returns `false` when the block is not positive
+/// definite (a pivot ≤ 0 or non-finite).
+#[inline(always)]
+pub(crate) fn cholesky_in_place<const N: usize>(a: &mut SMatrix<f64, N, N>, first: usize) -> bool {
+    for j in first..N {
+        let mut d = a[(j, j)];
+        for k in first..j {
+            d -= a[(j, k)] * a[(j, k)];
+        }
+        if !(d > 0.0 && d.is_finite()) {
+            return false;
+        }
+        let l = d.sqrt();
+        a[(j, j)] = l;
+        for i in j + 1..N {
+            let mut s = a[(i, j)];
+            for k in first..j {
+                s -= a[(i, k)] * a[(j, k)];
+            }
+            a[(i, j)] = s / l;
+        }
+    }
+    true
+}
+
+/// Solves L Lᵀ x = b on the block [first, N) with the factor of [`cholesky_in_place`]; `b` is
+/// overwritten by x.
+#[inline(always)]
+pub(crate) fn cholesky_solve<const N: usize>(
+    l: &SMatrix<f64, N, N>,
+    b: &mut [f64; N],
+    first: usize,
+) {
+    for i in first..N {
+        let mut s = b[i];
+        for k in first..i {
+            s -= l[(i, k)] * b[k];
+        }
+        b[i] = s / l[(i, i)];
+    }
+    for i in (first..N).rev() {
+        let mut s = b[i];
+        for k in i + 1..N {
+            s -= l[(k, i)] * b[k];
+        }
+        b[i] = s / l[(i, i)];
+    }
+}
+
+/// Energies of a chain state, in the inertial frame (J).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Energy {
+    /// Kinetic energy of the stick and, when attached, the ball.
+    pub kinetic: f64,
+    /// Spring energy ½ k Σ κᵢ Δᵢ².
+    pub spring: f64,
+    /// Gravitational energy of the stick and, when attached, the ball (zero at y = 0).
+    pub gravity: f64,
+    /// The Rayleigh function F = ½ c Σ κᵢ Δ̇ᵢ² (W); dE/dt = −2F on a fixed base.
+    pub rayleigh: f64,
+}
+
+impl Energy {
+    /// T + V_s + V_g.
+    pub fn total(&self) -> f64 {
+        self.kinetic + self.spring + self.gravity
+    }
+}
+
+/// What one evaluation of the equations of motion produced besides the derivative.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Evaluation<const N: usize> {
+    /// All N angular accelerations (for P the first is φ̈).
+    pub acc: [f64; N],
+    /// F·n, the cup's push on the ball along the cup axis (N); 0 when the ball flies.
+    pub normal_force: f64,
+    /// Whether the mass matrix was positive definite (else `acc` is NaN).
+    pub ok: bool,
+}
+
+/// The equations of motion for N segments with precomputed coefficients.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Chain<const N: usize> {
+    spec: ChainSpec,
+    first: usize,
+    h: f64,
+    k: f64,
+    c: f64,
+    kappa1: f64,
+    g: f64,
+    /// h² a_jk: index 0 without the ball (flying), 1 with it (attached).
+    ah2: [SMatrix<f64, N, N>; 2],
+    /// h s_j, likewise.
+    hs: [[f64; N]; 2],
+    /// σ·M for F·n = σM(...), the cup face sign times the ball mass.
+    sigma_m: f64,
+    sigma: f64,
+}
+
+impl<const N: usize> Chain<N> {
+    /// Precomputes the coefficients of `spec` (whose segment count must be N) with the cup on
+    /// `face`.
+    pub fn new(spec: &ChainSpec, face: CupFace) -> Result<Self, FlexError> {
+        if spec.n() != N {
+            return Err(FlexError::InvalidSegments {
+                segments: spec.n(),
+                reason: "the fixed-size chain is built for another N",
+            });
+        }
+        spec.stick.validate()?;
+        let h = spec.h();
+        let mut ah2 = [SMatrix::<f64, N, N>::zeros(); 2];
+        let mut hs = [[0.0; N]; 2];
+        for (w, with_ball) in [false, true].into_iter().enumerate() {
+            for j in 0..N {
+                hs[w][j] = h * spec.s(j, with_ball);
+                for k in 0..N {
+                    ah2[w][(j, k)] = h * h * spec.a(j, k, with_ball);
+                }
+            }
+        }
+        let sigma = face.sign();
+        Ok(Self {
+            spec: *spec,
+            first: spec.first(),
+            h,
+            k: spec.k(),
+            c: spec.c,
+            kappa1: spec.stick.variant.clamp_factor(),
+            g: spec.gravity,
+            ah2,
+            hs,
+            sigma_m: sigma * spec.ball_mass,
+            sigma,
+        })
+    }
+
+    /// The specification it was built from.
+    pub fn spec(&self) -> &ChainSpec {
+        &self.spec
+    }
+
+    /// Index of the first free segment.
+    pub fn first(&self) -> usize {
+        self.first
+    }
+
+    /// The integrated state's dimension: 2(N − first).
+    pub fn state_dim(&self) -> usize {
+        2 * (N - self.first)
+    }
+
+    /// Cosines and sines of all N angles (the imposed one from the clamp).
+    #[inline(always)]
+    fn trig(&self, base: &BaseState, th: &[f64; N]) -> ([f64; N], [f64; N]) {
+        let mut cs = [0.0; N];
+        let mut sn = [0.0; N];
+        for j in 0..N {
+            if j < self.first {
+                cs[j] = base.cos_phi;
+                sn[j] = base.sin_phi;
+            } else {
+                let (s, c) = th[j].sin_cos();
+                cs[j] = c;
+                sn[j] = s;
+            }
+        }
+        (cs, sn)
+    }
+
+    /// The accelerations and the contact force at one state.
+    #[inline(always)]
+    fn evaluate_full(
+        &self,
+        base: &BaseState,
+        th: &[f64; N],
+        om: &[f64; N],
+        cs: &[f64; N],
+        sn: &[f64; N],
+        attached: bool,
+    ) -> Evaluation<N> {
+        let w = usize::from(attached);
+        let ah2 = &self.ah2[w];
+        let hs = &self.hs[w];
+        let first = self.first;
+        // G = g − r̈₀, with g = (0, −g).
+        let gx = -base.a[0];
+        let gy = -self.g - base.a[1];
+        let mut a = SMatrix::<f64, N, N>::zeros();
+        let mut rhs = [0.0; N];
+        for j in first..N {
+            let mut cen = 0.0;
+            for k in 0..N {
+                if k != j {
+                    let s_jk = sn[j] * cs[k] - cs[j] * sn[k];
+                    cen += ah2[(j, k)] * s_jk * (om[k] * om[k]);
+                }
+            }
+            let grav = hs[j] * (cs[j] * gy - sn[j] * gx);
+            let (prev_th, prev_om, kap) = if j == 0 {
+                (base.phi, base.phi_dot, self.kappa1)
+            } else {
+                (th[j - 1], om[j - 1], 1.0)
+            };
+            let (next_d, next_dd) =
+                if j + 1 < N { (th[j + 1] - th[j], om[j + 1] - om[j]) } else { (0.0, 0.0) };
+            let spring = self.k * (kap * (th[j] - prev_th) - next_d);
+            let damp = self.c * (kap * (om[j] - prev_om) - next_dd);
+            rhs[j] = grav - cen - spring - damp;
+            for k in first..j {
+                a[(j, k)] = ah2[(j, k)] * (cs[j] * cs[k] + sn[j] * sn[k]);
+            }
+            a[(j, j)] = ah2[(j, j)];
+        }
+        let mut acc = rhs;
+        if first == 1 {
+            // θ̈₁ = φ̈ is known: its column moves to the right-hand side.
+            for j in 1..N {
+                acc[j] -= ah2[(j, 0)] * (cs[j] * cs[0] + sn[j] * sn[0]) * base.phi_ddot;
+            }
+            acc[0] = base.phi_ddot;
+        }
+        let ok = cholesky_in_place(&mut a, first);
+        if ok {
+            cholesky_solve(&a, &mut acc, first);
+        } else {
+            for v in acc.iter_mut().skip(first) {
+                *v = f64::NAN;
+            }
+        }
+        let normal_force = if attached {
+            // F·n = σM [(r̈₀ − g)·e⊥_N + h Σ_k (θ̈_k cos(θ_k − θ_N) − θ̇_k² sin(θ_k − θ_N))].
+            let (cn, sn_n) = (cs[N - 1], sn[N - 1]);
+            let mut sum = 0.0;
+            for k in 0..N {
+                let ckn = cs[k] * cn + sn[k] * sn_n;
+                let skn = sn[k] * cn - cs[k] * sn_n;
+                sum += acc[k] * ckn - (om[k] * om[k]) * skn;
+            }
+            self.sigma_m * ((gx * sn_n - gy * cn) + self.h * sum)
+        } else {
+            0.0
+        };
+        Evaluation { acc, normal_force, ok }
+    }
+
+    /// Evaluates the equations of motion at `y` with the clamp in `base`: writes ẏ into `dy`
+    /// and returns the accelerations and F·n.
+    #[inline(always)]
+    pub fn rhs(
+        &self,
+        base: &BaseState,
+        y: &ChainState<N>,
+        dy: &mut ChainState<N>,
+        attached: bool,
+    ) -> Evaluation<N> {
+        let (th, om) = y.full(base);
+        let (cs, sn) = self.trig(base, &th);
+        let e = self.evaluate_full(base, &th, &om, &cs, &sn, attached);
+        for j in self.first..N {
+            dy.set_theta(j, om[j]);
+            dy.set_omega(j, e.acc[j]);
+        }
+        e
+    }
+
+    /// Accelerations and F·n without writing a derivative.
+    pub fn evaluate(&self, base: &BaseState, y: &ChainState<N>, attached: bool) -> Evaluation<N> {
+        let (th, om) = y.full(base);
+        let (cs, sn) = self.trig(base, &th);
+        self.evaluate_full(base, &th, &om, &cs, &sn, attached)
+    }
+
+    /// The cup's position r_N (m), velocity (m/s) and the last segment's angle θ_N.
+    #[inline(always)]
+    pub fn tip(&self, base: &BaseState, y: &ChainState<N>) -> ([f64; 2], [f64; 2], f64) {
+        let (th, om) = y.full(base);
+        let (mut x, mut z) = (base.r[0], base.r[1]);
+        let (mut vx, mut vz) = (base.v[0], base.v[1]);
+        for j in 0..N {
+            let (s, c) =
+                if j < self.first { (base.sin_phi, base.cos_phi) } else { th[j].sin_cos() };
+            x += self.h * c;
+            z += self.h * s;
+            vx -= self.h * om[j] * s;
+            vz += self.h * om[j] * c;
+        }
+        ([x, z], [vx, vz], th[N - 1])
+    }
+
+    /// The cup axis n = σ e⊥(θ_N) and the tangent e(θ_N) for a last-segment angle.
+    #[inline(always)]
+    pub fn cup_frame(&self, theta_n: f64) -> ([f64; 2], [f64; 2]) {
+        let (s, c) = theta_n.sin_cos();
+        ([-self.sigma * s, self.sigma * c], [c, s])
+    }
+
+    /// Distance of the tip from where a rigid straight stick's tip would be,
+    /// |r_N − (r₀ + L e(φ))| (m).
+    pub fn tip_deflection(&self, base: &BaseState, y: &ChainState<N>) -> f64 {
+        let (p, _, _) = self.tip(base, y);
+        let l = self.spec.stick.length;
+        let dx = p[0] - (base.r[0] + l * base.cos_phi);
+        let dz = p[1] - (base.r[1] + l * base.sin_phi);
+        (dx * dx + dz * dz).sqrt()
+    }
+
+    /// Node positions r₀..r_N (m).
+    pub fn nodes(&self, base: &BaseState, y: &ChainState<N>) -> Vec<[f64; 2]> {
+        let (th, _) = y.full(base);
+        let mut out = Vec::with_capacity(N + 1);
+        let mut p = base.r;
+        out.push(p);
+        for &t in &th {
+            p = [p[0] + self.h * t.cos(), p[1] + self.h * t.sin()];
+            out.push(p);
+        }
+        out
+    }
+
+    /// Energies at a state, computed from the positions and velocities of the masses (not from
+    /// A(Θ)): an independent check of the equations of motion.
+    pub fn energy(&self, base: &BaseState, y: &ChainState<N>, attached: bool) -> Energy {
+        let (th, om) = y.full(base);
+        let spec = &self.spec;
+        let mu = spec.stick.mu;
+        let h = self.h;
+        let mut node = base.r;
+        let mut vnode = base.v;
+        let (mut kin, mut pot_g, mut spring, mut ray) = (0.0, 0.0, 0.0, 0.0);
+        for j in 0..N {
+            let (s, c) = th[j].sin_cos();
+            let e_perp = [-s, c];
+            let (prev_th, prev_om, kap) = if j == 0 {
+                (base.phi, base.phi_dot, self.kappa1)
+            } else {
+                (th[j - 1], om[j - 1], 1.0)
+            };
+            let d = th[j] - prev_th;
+            let dd = om[j] - prev_om;
+            spring += 0.5 * self.k * kap * d * d;
+            ray += 0.5 * self.c * kap * dd * dd;
+            let next = [node[0] + h * c, node[1] + h * s];
+            let vnext = [vnode[0] + h * om[j] * e_perp[0], vnode[1] + h * om[j] * e_perp[1]];
+            match spec.stick.mass_model {
+                MassModel::Rods => {
+                    let m = mu * h;
+                    let vc = [
+                        vnode[0] + 0.5 * h * om[j] * e_perp[0],
+                        vnode[1] + 0.5 * h * om[j] * e_perp[1],
+                    ];
+                    kin += 0.5 * m * (vc[0] * vc[0] + vc[1] * vc[1]);
+                    kin += 0.5 * (m * h * h / 12.0) * om[j] * om[j];
+                    pot_g += m * self.g * (node[1] + 0.5 * h * s);
+                }
+                MassModel::Lumped => {
+                    let m = if j + 1 == N { 0.5 * mu * h } else { mu * h };
+                    kin += 0.5 * m * (vnext[0] * vnext[0] + vnext[1] * vnext[1]);
+                    pot_g += m * self.g * next[1];
+                }
+            }
+            node = next;
+            vnode = vnext;
+        }
+        if attached {
+            let m = spec.ball_mass;
+            kin += 0.5 * m * (vnode[0] * vnode[0] + vnode[1] * vnode[1]);
+            pot_g += m * self.g * node[1];
+        }
+        Energy { kinetic: kin, spring, gravity: pot_g, rayleigh: ray }
+    }
+
+    /// The momentum-consistent plastic recapture (notes §2.5, corrected for variant P): the
+    /// free rates after the impact of a ball with velocity `ball_v` on the cup, from
+    /// (A_s + M JᵀJ) Φ⁺ = A_s Φ⁻ + M Jᵀ(ṙ_b⁻ − v_ref), J = h[e⊥(θ_first) … e⊥(θ_N)],
+    /// v_ref = ṙ₀ (C, C2k) or the velocity of node 1, ṙ₀ + hφ̇ e⊥(φ) (P). A_s + M JᵀJ is the
+    /// attached mass matrix. Returns the new state; the ball then moves with the cup.
+    pub fn plastic_impact(
+        &self,
+        base: &BaseState,
+        y: &ChainState<N>,
+        ball_v: [f64; 2],
+    ) -> Result<ChainState<N>, FlexError> {
+        let (th, om) = y.full(base);
+        let (cs, sn) = self.trig(base, &th);
+        let first = self.first;
+        let m = self.spec.ball_mass;
+        let mut vref = base.v;
+        if first == 1 {
+            vref[0] -= self.h * base.phi_dot * base.sin_phi;
+            vref[1] += self.h * base.phi_dot * base.cos_phi;
+        }
+        let dv = [ball_v[0] - vref[0], ball_v[1] - vref[1]];
+        let mut a = SMatrix::<f64, N, N>::zeros();
+        let mut rhs = [0.0; N];
+        for j in first..N {
+            let mut p = 0.0;
+            for k in first..N {
+                let cjk = cs[j] * cs[k] + sn[j] * sn[k];
+                p += self.ah2[0][(j, k)] * cjk * om[k];
+                if k <= j {
+                    a[(j, k)] = self.ah2[1][(j, k)] * cjk;
+                }
+            }
+            // Jᵀ row j: h e⊥(θ_j)·Δv.
+            rhs[j] = p + m * self.h * (-sn[j] * dv[0] + cs[j] * dv[1]);
+        }
+        if !cholesky_in_place(&mut a, first) {
+            return Err(FlexError::LinearAlgebra {
+                reason: "mass matrix is not positive definite",
+            });
+        }
+        cholesky_solve(&a, &mut rhs, first);
+        let mut out = *y;
+        for j in first..N {
+            out.set_omega(j, rhs[j]);
+        }
+        Ok(out)
+    }
+}

@@ -1,0 +1,286 @@
+//! Physical parameters of the stick, the ball and the cup, with the reference notes' proposed
+//! defaults (steel strip 30 × 1.2 mm, L = 0.9 m, a 57.7 g tennis ball, a 4 cm cup).
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::FlexError;
+
+/// Which reading of "the motion of the first segment is imposed" (notes §2.4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum Variant {
+    /// The paper's literal reduction: segment 1 is rigid with the robot (θ₁ ≡ φ), springs k at
+    /// joints 2..N; 2(N − 1) states (4 at N = 3). Stiffer than the beam.
+    #[default]
+    P,
+    /// All N segments free, a clamp spring k and springs k at each joint; 2N states. Softer than
+    /// the beam, O(1/N).
+    C,
+    /// As C with a clamp spring 2k (θ₁ is the slope at the segment's midpoint); O(1/N²).
+    C2k,
+}
+
+impl Variant {
+    /// The clamp-spring factor κ₁ (1 for C, 2 for C2k; irrelevant for P, reported as 1).
+    pub fn clamp_factor(self) -> f64 {
+        match self {
+            Variant::C2k => 2.0,
+            Variant::P | Variant::C => 1.0,
+        }
+    }
+
+    /// Index of the first free segment (0-based): 1 for P, 0 otherwise.
+    pub fn first_free(self) -> usize {
+        match self {
+            Variant::P => 1,
+            Variant::C | Variant::C2k => 0,
+        }
+    }
+
+    /// The smallest number of segments the variant can use (P needs a free segment).
+    pub fn min_segments(self) -> usize {
+        match self {
+            Variant::P => 2,
+            Variant::C | Variant::C2k => 1,
+        }
+    }
+}
+
+/// How the stick's mass is distributed over the segments (notes §2.1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum MassModel {
+    /// Uniform rigid rods of mass μh and centroidal inertia μh³/12.
+    #[default]
+    Rods,
+    /// Point masses μh at nodes 1..N−1 and μh/2 at node N.
+    Lumped,
+}
+
+/// The Rayleigh dissipation F = ½ c Σ κᵢ (θ̇ᵢ − θ̇ᵢ₋₁)². The paper makes c proportional to N
+/// "by analogy to the rigorous requirement for the spring constants"; every setting here keeps
+/// that proportionality.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum Dissipation {
+    /// No dissipation (c = 0).
+    None,
+    /// The raw coefficient per segment: c = N·c₁ (N·m·s/rad).
+    PerSegment {
+        /// c₁ (N·m·s/rad), ≥ 0.
+        c1: f64,
+    },
+    /// Kelvin–Voigt retardation time τ_d (s): c = N·EI·τ_d/L, i.e. the damper is τ_d times
+    /// the spring. Each mode of the straight stick without gravity then has ζₙ = ωₙτ_d/2.
+    Retardation {
+        /// τ_d (s), ≥ 0.
+        tau_d: f64,
+    },
+    /// The damping ratio ζ of the first mode of the straight stick, ball attached, without
+    /// gravity (τ_d = 2ζ/ω₁, exact for that linear system). The notes' prototype used 0.02.
+    FirstModeRatio {
+        /// ζ, in [0, 1).
+        zeta: f64,
+    },
+}
+
+impl Default for Dissipation {
+    fn default() -> Self {
+        Dissipation::FirstModeRatio { zeta: 0.02 }
+    }
+}
+
+/// The stick: a segmented elastica of N rigid segments joined by torsional springs k = N·EI/L.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StickParams {
+    /// Effective cantilever length L (m), 0.9 (the paper's).
+    pub length: f64,
+    /// Bending rigidity EI (N·m²), 0.864 (steel 30 × 1.2 mm, E = 200 GPa).
+    pub ei: f64,
+    /// Mass per length μ (kg/m), 0.2826 (ρ = 7850 kg/m³).
+    pub mu: f64,
+    /// Number of segments N (the paper's 3). Must equal the const parameter of the fixed-size
+    /// model it is used with.
+    pub segments: usize,
+    /// The reading of the imposed first segment (P, the paper's, by default).
+    pub variant: Variant,
+    /// Rods (default) or lumped masses.
+    pub mass_model: MassModel,
+    /// Rayleigh dissipation (ζ₁ = 0.02 by default).
+    pub dissipation: Dissipation,
+}
+
+impl Default for StickParams {
+    fn default() -> Self {
+        Self::steel_strip(0.9, 0.030, 0.0012, 3)
+    }
+}
+
+impl StickParams {
+    /// A steel strip (E = 200 GPa, ρ = 7850 kg/m³) of width `b` and thickness `t` (m), length
+    /// `length` (m), in `segments` segments, variant P, rods, ζ₁ = 0.02.
+    pub fn steel_strip(length: f64, b: f64, t: f64, segments: usize) -> Self {
+        let (e, rho) = (200e9, 7850.0);
+        Self {
+            length,
+            ei: e * b * t * t * t / 12.0,
+            mu: rho * b * t,
+            segments,
+            variant: Variant::P,
+            mass_model: MassModel::Rods,
+            dissipation: Dissipation::default(),
+        }
+    }
+
+    /// Checks every parameter: L, EI, μ finite and > 0, N ≥ the variant's minimum, the
+    /// dissipation finite and ≥ 0 (ζ < 1).
+    pub fn validate(&self) -> Result<(), FlexError> {
+        positive("stick length", self.length)?;
+        positive("EI", self.ei)?;
+        positive("mu", self.mu)?;
+        if self.segments == 0 {
+            return Err(FlexError::InvalidSegments {
+                segments: 0,
+                reason: "the stick needs at least one segment",
+            });
+        }
+        if self.segments < self.variant.min_segments() {
+            return Err(FlexError::InvalidSegments {
+                segments: self.segments,
+                reason: "variant P needs N >= 2 (segment 1 is imposed)",
+            });
+        }
+        match self.dissipation {
+            Dissipation::None => {}
+            Dissipation::PerSegment { c1 } => non_negative("dissipation c1", c1)?,
+            Dissipation::Retardation { tau_d } => non_negative("retardation time", tau_d)?,
+            Dissipation::FirstModeRatio { zeta } => {
+                non_negative("damping ratio", zeta)?;
+                if zeta >= 1.0 {
+                    return Err(FlexError::InvalidParameter {
+                        name: "damping ratio",
+                        value: zeta,
+                        reason: "must be < 1",
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Segment length h = L/N (m).
+    pub fn h(&self) -> f64 {
+        self.length / self.segments as f64
+    }
+
+    /// Spring constant k = N·EI/L (N·m/rad).
+    pub fn k(&self) -> f64 {
+        self.segments as f64 * self.ei / self.length
+    }
+
+    /// The velocity scale √(EI/(μL⁴)) (1/s): ω = Ω·scale for a nondimensional frequency Ω.
+    pub fn frequency_scale(&self) -> f64 {
+        let l2 = self.length * self.length;
+        (self.ei / (self.mu * l2 * l2)).sqrt()
+    }
+}
+
+/// Which face of the last segment carries the cup, i.e. the cup axis n pointing out of the cup
+/// bottom into the cup (notes §2.5, §9).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum CupFace {
+    /// n = −e⊥(θ_N): the face towards the throw when the stick leans back past vertical (the
+    /// only face that holds the ball at the default start pose, notes §9).
+    #[default]
+    Forward,
+    /// n = +e⊥(θ_N): the upper face of a stick pointing forward (|θ_N| < 90°).
+    Upper,
+}
+
+impl CupFace {
+    /// The sign σ in n = σ·e⊥(θ_N).
+    pub fn sign(self) -> f64 {
+        match self {
+            CupFace::Forward => -1.0,
+            CupFace::Upper => 1.0,
+        }
+    }
+}
+
+/// What happens when the flying ball passes through the cup bottom within the rim.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum RecaptureRule {
+    /// The paper's: the ball takes the cup's position and velocity; the stick feels nothing.
+    #[default]
+    PaperReset,
+    /// A perfectly inelastic impact that conserves momentum between ball and stick (notes §2.5,
+    /// with the corrected variant-P formula).
+    Plastic,
+}
+
+/// The cup and the event rules around it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CupParams {
+    /// Which face holds the ball.
+    pub face: CupFace,
+    /// Rim radius R_cup (m), 0.04: a pass through the cup plane counts as a recapture when the
+    /// tangential offset is below it.
+    pub radius: f64,
+    /// Arming gap (m), 1 µm: after a release, recapture is armed only once the ball has left the
+    /// cup plane by this distance (notes §9).
+    pub arming_gap: f64,
+    /// The recapture rule.
+    pub recapture: RecaptureRule,
+    /// Events (releases + recaptures) allowed per throw, 200: when a release leaves no room for
+    /// a recapture and another release, recapture is no longer armed and the flag is set.
+    pub event_cap: u32,
+}
+
+impl Default for CupParams {
+    fn default() -> Self {
+        Self {
+            face: CupFace::Forward,
+            radius: 0.04,
+            arming_gap: 1e-6,
+            recapture: RecaptureRule::PaperReset,
+            event_cap: 200,
+        }
+    }
+}
+
+impl CupParams {
+    /// Checks the parameters: radius and gap finite and > 0, cap ≥ 1.
+    pub fn validate(&self) -> Result<(), FlexError> {
+        positive("cup radius", self.radius)?;
+        positive("arming gap", self.arming_gap)?;
+        if self.event_cap == 0 {
+            return Err(FlexError::InvalidParameter {
+                name: "event cap",
+                value: 0.0,
+                reason: "must be >= 1",
+            });
+        }
+        Ok(())
+    }
+}
+
+pub(crate) fn positive(name: &'static str, value: f64) -> Result<(), FlexError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(FlexError::InvalidParameter { name, value, reason: "must be finite and > 0" })
+    }
+}
+
+pub(crate) fn non_negative(name: &'static str, value: f64) -> Result<(), FlexError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(FlexError::InvalidParameter { name, value, reason: "must be finite and >= 0" })
+    }
+}
+
+pub(crate) fn finite(name: &'static str, value: f64) -> Result<(), FlexError> {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(FlexError::InvalidParameter { name, value, reason: "must be finite" })
+    }
+}
