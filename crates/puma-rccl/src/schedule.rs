@@ -245,6 +245,31 @@ impl VelocitySchedule {
         Self::new(start, setpoints, 6, 0.2, interpolation)
     }
 
+    /// Replaces the setpoints of this schedule (same joints, steps, step time and
+    /// interpolation) without allocating, so one schedule can be reused for many commands.
+    /// `setpoints` is joint-major, as in [`VelocitySchedule::new`], and is checked the same way
+    /// (length, finiteness); on an error the schedule is unchanged. The result equals
+    /// `VelocitySchedule::new` with the same arguments, bit for bit.
+    pub fn set_setpoints(&mut self, setpoints: &[f64]) -> Result<(), PumaError> {
+        if setpoints.len() != self.joints * self.steps {
+            return Err(PumaError::DimensionMismatch {
+                what: "setpoints",
+                expected: self.joints * self.steps,
+                got: setpoints.len(),
+            });
+        }
+        if let Some(i) = setpoints.iter().position(|v| !v.is_finite()) {
+            return Err(PumaError::NonFiniteSetpoint {
+                joint: i / self.steps,
+                step: i % self.steps,
+                value: setpoints[i],
+            });
+        }
+        self.setpoints.copy_from_slice(setpoints);
+        self.update_boundaries();
+        Ok(())
+    }
+
     fn update_boundaries(&mut self) {
         let (n, t) = (self.steps, self.step_time);
         for j in 0..self.joints {
@@ -456,12 +481,34 @@ impl VelocitySchedule {
         limits: &JointLimits,
         policy: LimitPolicy,
     ) -> Result<Vec<Clipped>, PumaError> {
+        let mut clipped = Vec::new();
+        self.enforce_limits_with(limits, policy, |c| clipped.push(c))?;
+        Ok(clipped)
+    }
+
+    /// [`VelocitySchedule::enforce_limits`] without the record: returns how many setpoints
+    /// were changed and allocates nothing (the same checks and changes, bit for bit).
+    pub fn enforce_limits_counted(
+        &mut self,
+        limits: &JointLimits,
+        policy: LimitPolicy,
+    ) -> Result<usize, PumaError> {
+        let mut count = 0;
+        self.enforce_limits_with(limits, policy, |_| count += 1)?;
+        Ok(count)
+    }
+
+    fn enforce_limits_with(
+        &mut self,
+        limits: &JointLimits,
+        policy: LimitPolicy,
+        mut record: impl FnMut(Clipped),
+    ) -> Result<(), PumaError> {
         self.check_lengths(&[
             ("q_min", limits.q_min.len()),
             ("q_max", limits.q_max.len()),
             ("v_max", limits.v_max.len()),
         ])?;
-        let mut clipped = Vec::new();
         let n = self.steps;
         for j in 0..self.joints {
             let vmax = limits.v_max[j];
@@ -480,7 +527,7 @@ impl VelocitySchedule {
                         LimitPolicy::Clip => {
                             let to = vmax.copysign(v);
                             self.setpoints[j * n + s] = to;
-                            clipped.push(Clipped {
+                            record(Clipped {
                                 joint: j,
                                 step: s,
                                 from: v,
@@ -524,7 +571,7 @@ impl VelocitySchedule {
                             let target = end.clamp(lo, hi);
                             let to = (target - q) / self.step_time;
                             self.setpoints[j * n + s] = to;
-                            clipped.push(Clipped {
+                            record(Clipped {
                                 joint: j,
                                 step: s,
                                 from: v,
@@ -540,6 +587,6 @@ impl VelocitySchedule {
             }
         }
         self.update_boundaries();
-        Ok(clipped)
+        Ok(())
     }
 }

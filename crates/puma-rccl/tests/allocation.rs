@@ -45,3 +45,23 @@ fn evaluation_does_not_allocate() {
     assert!(sum.is_finite());
     assert_eq!(n, 0, "evaluation allocated {n} times");
 }
+
+#[test]
+fn reusing_a_schedule_does_not_allocate() {
+    let v = [1.0, -0.5, 2.0, 2.5, -1.0, 1.5, 0.3, 0.8, -1.2, 2.0, 1.0, -0.4];
+    let w = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, -0.1, -0.2, -0.3, -0.4, -0.5, -0.6];
+    let mut s =
+        VelocitySchedule::paper_default(&[-1.5, 0.7], &v, Interpolation::default()).unwrap();
+    let limits = puma_rccl::JointLimits::of_arm(&puma760(), &[2, 4]).unwrap();
+    let (changed, n) = count(|| {
+        let mut changed = 0;
+        for k in 0..100 {
+            s.set_setpoints(if k % 2 == 0 { &w } else { &v }).unwrap();
+            // Clipping changes setpoints (v exceeds the joint-5 limit) without a record.
+            changed += s.enforce_limits_counted(&limits, puma_rccl::LimitPolicy::Clip).unwrap();
+        }
+        changed
+    });
+    assert!(changed > 0, "the clip path ran");
+    assert_eq!(n, 0, "reuse allocated {n} times");
+}

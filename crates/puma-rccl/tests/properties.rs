@@ -168,6 +168,40 @@ proptest! {
     }
 
     #[test]
+    fn reused_schedules_equal_new_ones_bit_for_bit(
+        v0 in prop::collection::vec(-3.0..3.0f64, 12),
+        v1 in prop::collection::vec(-3.0..3.0f64, 12),
+        interp in interp_strategy(),
+        clip in any::<bool>(),
+    ) {
+        // set_setpoints + enforce_limits_counted on a reused schedule give exactly what a new
+        // schedule + enforce_limits give, counts included.
+        let arm = puma760();
+        let limits = JointLimits::of_arm(&arm, &[2, 4]).unwrap();
+        let policy = if clip { LimitPolicy::Clip } else { LimitPolicy::Reject };
+        let start = [-1.5, 0.7];
+        let mut reused = VelocitySchedule::paper_default(&start, &v0, interp).unwrap();
+        reused.set_setpoints(&v1).unwrap();
+        let mut fresh = VelocitySchedule::paper_default(&start, &v1, interp).unwrap();
+        prop_assert_eq!(&reused, &fresh);
+        let counted = reused.enforce_limits_counted(&limits, policy);
+        let listed = fresh.enforce_limits(&limits, policy);
+        match (counted, listed) {
+            (Ok(n), Ok(list)) => prop_assert_eq!(n, list.len()),
+            (Err(a), Err(b)) => prop_assert_eq!(a, b),
+            (a, b) => prop_assert!(false, "{:?} vs {:?}", a, b),
+        }
+        prop_assert_eq!(&reused, &fresh);
+        let (t0, t1) = fresh.span();
+        for i in 0..=50 {
+            let t = t0 + (t1 - t0) * i as f64 / 50.0;
+            for j in 0..2 {
+                prop_assert_eq!(reused.joint_state(j, t).unwrap(), fresh.joint_state(j, t).unwrap());
+            }
+        }
+    }
+
+    #[test]
     fn peak_acceleration_is_the_closed_form(
         v in prop::collection::vec(-6.0..6.0f64, 6), tau in 0.02..0.1f64, quintic in any::<bool>()
     ) {
@@ -372,6 +406,24 @@ fn puma760_reach_is_a2_plus_d4_plus_flange() {
         .unwrap();
     assert!((s.position.x - (0.650 + 0.600 + 0.125)).abs() < 1e-12, "{}", s.position);
     assert!((s.position.y + 0.190).abs() < 1e-12);
+}
+
+#[test]
+fn set_setpoints_checks_like_new_and_leaves_the_schedule_on_error() {
+    let v = [0.5; 12];
+    let mut s = VelocitySchedule::paper_default(&[0.0, 0.0], &v, Interpolation::default()).unwrap();
+    let before = s.clone();
+    assert!(matches!(
+        s.set_setpoints(&[0.0; 11]),
+        Err(PumaError::DimensionMismatch { what: "setpoints", expected: 12, got: 11 })
+    ));
+    let mut bad = [0.0; 12];
+    bad[8] = f64::NAN;
+    match s.set_setpoints(&bad) {
+        Err(PumaError::NonFiniteSetpoint { joint: 1, step: 2, value }) => assert!(value.is_nan()),
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(s, before);
 }
 
 #[test]
