@@ -15,10 +15,11 @@
 //! φ = π − ψ + φ_mount. The closed form is checked against puma-rccl's general
 //! `Arm::planar_tool_state` in the tests.
 
-use puma_rccl::{Arm, VelocitySchedule};
+use puma_rccl::{Arm, Interpolation, VelocitySchedule};
 
 use crate::error::FlexError;
 use crate::params::finite;
+use crate::trig::sin_cos;
 
 /// The clamp's state at one time.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -76,6 +77,11 @@ impl BaseState {
 pub trait BaseMotion {
     /// The clamp's state at time `t` (s).
     fn state(&self, t: f64) -> BaseState;
+    /// A time from which on the clamp is at rest for good, if there is one (lets a throw stop
+    /// integrating once the ball can provably not be recaptured).
+    fn at_rest_from(&self) -> Option<f64> {
+        None
+    }
 }
 
 /// A clamp at rest.
@@ -93,6 +99,9 @@ impl BaseMotion for FixedBase {
     #[inline(always)]
     fn state(&self, _t: f64) -> BaseState {
         self.0
+    }
+    fn at_rest_from(&self) -> Option<f64> {
+        Some(f64::NEG_INFINITY)
     }
 }
 
@@ -164,10 +173,138 @@ impl PumaSetup {
     }
 }
 
+/// Most steps a [`PumaBase`] schedule may have (the paper's is 6).
+pub(crate) const MAX_SCHEDULE_STEPS: usize = 16;
+
+/// A two-joint [`VelocitySchedule`] prepared for fast evaluation: the same closed form as
+/// puma-rccl's (blend σ, its integral and slope; boundary positions q₀ + T·Σv summed the same
+/// way), with the per-boundary constants precomputed and one boundary lookup shared by both
+/// joints. Agrees with `VelocitySchedule::state_into` to rounding (tested).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct CompiledSchedule {
+    /// 0: piecewise constant, 1: cubic, 2: quintic.
+    kind: u8,
+    steps: usize,
+    t_step: f64,
+    inv_t: f64,
+    tau: f64,
+    w: f64,
+    inv_w: f64,
+    t_lo: f64,
+    t_hi: f64,
+    /// Boundary positions q₀ + T·Σ_{s<b} v_s, b = 0..=steps.
+    bnd: [[f64; MAX_SCHEDULE_STEPS + 1]; 2],
+    /// Setpoints v_s (0 outside the steps): index s + 1, s = −1..=steps.
+    v: [[f64; MAX_SCHEDULE_STEPS + 2]; 2],
+}
+
+impl CompiledSchedule {
+    fn new(s: &VelocitySchedule) -> Result<Self, FlexError> {
+        let steps = s.steps();
+        if steps > MAX_SCHEDULE_STEPS || s.joints() != 2 {
+            return Err(FlexError::DimensionMismatch {
+                what: "schedule steps",
+                expected: MAX_SCHEDULE_STEPS,
+                got: steps,
+            });
+        }
+        let (kind, tau) = match s.interpolation() {
+            Interpolation::PiecewiseConstant => (0, 0.0),
+            Interpolation::Cubic { tau } => (1, tau),
+            Interpolation::Quintic { tau } => (2, tau),
+        };
+        let t_step = s.step_time();
+        let (t_lo, t_hi) = s.span();
+        let mut c = Self {
+            kind,
+            steps,
+            t_step,
+            inv_t: 1.0 / t_step,
+            tau,
+            w: 2.0 * tau,
+            inv_w: if tau > 0.0 { 1.0 / (2.0 * tau) } else { 0.0 },
+            t_lo,
+            t_hi,
+            bnd: [[0.0; MAX_SCHEDULE_STEPS + 1]; 2],
+            v: [[0.0; MAX_SCHEDULE_STEPS + 2]; 2],
+        };
+        let sp = s.setpoints();
+        for j in 0..2 {
+            let q0 = s.start()[j];
+            let mut sum = 0.0;
+            c.bnd[j][0] = q0;
+            for k in 0..steps {
+                let v = sp[j * steps + k];
+                c.v[j][k + 1] = v;
+                sum += v;
+                c.bnd[j][k + 1] = q0 + t_step * sum;
+            }
+        }
+        Ok(c)
+    }
+
+    /// q, q̇, q̈ of both joints at t.
+    #[inline(always)]
+    fn eval(&self, t: f64) -> ([f64; 2], [f64; 2], [f64; 2]) {
+        let n = self.steps;
+        if t.is_nan() || t <= self.t_lo {
+            return ([self.bnd[0][0], self.bnd[1][0]], [0.0; 2], [0.0; 2]);
+        }
+        if t >= self.t_hi {
+            return ([self.bnd[0][n], self.bnd[1][n]], [0.0; 2], [0.0; 2]);
+        }
+        let x = t * self.inv_t;
+        if self.kind != 0 {
+            // Nearest boundary (x + ½ > 0 here, so truncation is floor).
+            let b = ((x + 0.5) as usize).min(n);
+            let tb = b as f64 * self.t_step;
+            if (t - tb).abs() < self.tau {
+                let u = (t - tb + self.tau) * self.inv_w;
+                let u2 = u * u;
+                let u3 = u2 * u;
+                let (sg, ig, d1) = if self.kind == 2 {
+                    let u4 = u2 * u2;
+                    let u5 = u4 * u;
+                    (
+                        10.0 * u3 - 15.0 * u4 + 6.0 * u5,
+                        2.5 * u4 - 3.0 * u5 + u5 * u,
+                        30.0 * u2 - 60.0 * u3 + 30.0 * u4,
+                    )
+                } else {
+                    (3.0 * u2 - 2.0 * u3, u3 - 0.5 * u2 * u2, 6.0 * u - 6.0 * u2)
+                };
+                let mut q = [0.0; 2];
+                let mut qd = [0.0; 2];
+                let mut qdd = [0.0; 2];
+                for j in 0..2 {
+                    let vb = self.v[j][b];
+                    let dv = self.v[j][b + 1] - vb;
+                    let q0 = self.bnd[j][b] - self.tau * vb;
+                    q[j] = q0 + self.w * (vb * u + dv * ig);
+                    qd[j] = vb + dv * sg;
+                    qdd[j] = dv * d1 * self.inv_w;
+                }
+                return (q, qd, qdd);
+            }
+        }
+        let s = (x.max(0.0) as usize).min(n - 1);
+        let dt = t - s as f64 * self.t_step;
+        let mut q = [0.0; 2];
+        let mut qd = [0.0; 2];
+        for j in 0..2 {
+            let v = self.v[j][s + 1];
+            q[j] = self.bnd[j][s] + v * dt;
+            qd[j] = v;
+        }
+        (q, qd, [0.0; 2])
+    }
+}
+
 /// The PUMA 760 driving the clamp through a two-joint schedule (joints 3 and 5, in that order).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PumaBase {
     schedule: VelocitySchedule,
+    compiled: CompiledSchedule,
     setup: PumaSetup,
     /// Elbow position (x_base, z).
     elbow: [f64; 2],
@@ -203,7 +340,9 @@ impl PumaBase {
         let a2 = arm.links[1].a;
         let (s2, c2) = setup.q2.sin_cos();
         let (sm, cm) = (std::f64::consts::PI + setup.mount_angle).sin_cos();
+        let compiled = CompiledSchedule::new(&schedule)?;
         let mut b = Self {
+            compiled,
             elbow: [a2 * c2, setup.shoulder_height + a2 * s2],
             d4: arm.links[3].d,
             d6: arm.tool.z,
@@ -239,7 +378,17 @@ impl PumaBase {
     /// Recomputes the cached rest states after the schedule changed (no allocation).
     pub(crate) fn refresh(&mut self) {
         self.span = self.schedule.span();
+        // Same joints, steps and interpolation as at construction: cannot fail.
+        if let Ok(c) = CompiledSchedule::new(&self.schedule) {
+            self.compiled = c;
+        }
         self.update_rest();
+    }
+
+    /// Joint 3 and 5 positions, velocities and accelerations at `t` from the prepared schedule
+    /// (equal to puma-rccl's `VelocitySchedule::state_into` to rounding).
+    pub fn joints_at(&self, t: f64) -> ([f64; 2], [f64; 2], [f64; 2]) {
+        self.compiled.eval(t)
     }
 
     /// The arm's set-up.
@@ -259,16 +408,16 @@ impl PumaBase {
 
     #[inline(always)]
     fn evaluate(&self, t: f64) -> BaseState {
-        let (mut q, mut qd, mut qdd) = ([0.0; 2], [0.0; 2], [0.0; 2]);
-        if self.schedule.state_into(t, &mut q, &mut qd, &mut qdd).is_err() {
+        if !t.is_finite() {
             return BaseState::nan();
         }
+        let (q, qd, qdd) = self.compiled.eval(t);
         let beta = self.setup.q2 + q[0] + std::f64::consts::FRAC_PI_2;
         let psi = beta + q[1];
         let (bd, bdd) = (qd[0], qdd[0]);
         let (pd, pdd) = (qd[0] + qd[1], qdd[0] + qdd[1]);
-        let (sb, cb) = beta.sin_cos();
-        let (sp, cp) = psi.sin_cos();
+        let (sb, cb) = sin_cos(beta);
+        let (sp, cp) = sin_cos(psi);
         let (d4, d6) = (self.d4, self.d6);
         let px = self.elbow[0] + d4 * cb + d6 * cp;
         let pz = self.elbow[1] + d4 * sb + d6 * sp;
@@ -299,5 +448,8 @@ impl BaseMotion for PumaBase {
         } else {
             self.evaluate(t)
         }
+    }
+    fn at_rest_from(&self) -> Option<f64> {
+        Some(self.span.1)
     }
 }

@@ -19,6 +19,7 @@ use crate::base::BaseState;
 use crate::error::FlexError;
 use crate::model::ChainSpec;
 use crate::params::{CupFace, MassModel};
+use crate::trig::sin_cos;
 
 /// The integrated state: the free angles θ and their rates Φ (rad, rad/s).
 ///
@@ -102,33 +103,36 @@ impl<const N: usize> State for ChainState<N> {
     }
 }
 
-/// In-place Cholesky factorisation A = L Lᵀ of the block [first, N) of a symmetric matrix (its
-/// lower triangle is read and overwritten by L). Returns `false` when the block is not positive
-/// definite (a pivot ≤ 0 or non-finite).
+/// In-place square-root-free Cholesky factorisation A = L D Lᵀ of the block [first, N) of a
+/// symmetric matrix: the lower triangle is read; the unit lower factor L overwrites it below
+/// the diagonal and 1/D_jj overwrites the diagonal. Returns `false` when the block is not
+/// positive definite (a pivot D_jj ≤ 0 or non-finite).
 #[inline(always)]
 pub(crate) fn cholesky_in_place<const N: usize>(a: &mut SMatrix<f64, N, N>, first: usize) -> bool {
+    let mut d = [0.0; N];
     for j in first..N {
-        let mut d = a[(j, j)];
+        let mut dj = a[(j, j)];
         for k in first..j {
-            d -= a[(j, k)] * a[(j, k)];
+            dj -= a[(j, k)] * a[(j, k)] * d[k];
         }
-        if !(d > 0.0 && d.is_finite()) {
+        if !(dj > 0.0 && dj.is_finite()) {
             return false;
         }
-        let l = d.sqrt();
-        a[(j, j)] = l;
+        d[j] = dj;
+        let inv = 1.0 / dj;
+        a[(j, j)] = inv;
         for i in j + 1..N {
             let mut s = a[(i, j)];
             for k in first..j {
-                s -= a[(i, k)] * a[(j, k)];
+                s -= a[(i, k)] * a[(j, k)] * d[k];
             }
-            a[(i, j)] = s / l;
+            a[(i, j)] = s * inv;
         }
     }
     true
 }
 
-/// Solves L Lᵀ x = b on the block [first, N) with the factor of [`cholesky_in_place`]; `b` is
+/// Solves L D Lᵀ x = b on the block [first, N) with the factor of [`cholesky_in_place`]; `b` is
 /// overwritten by x.
 #[inline(always)]
 pub(crate) fn cholesky_solve<const N: usize>(
@@ -141,14 +145,14 @@ pub(crate) fn cholesky_solve<const N: usize>(
         for k in first..i {
             s -= l[(i, k)] * b[k];
         }
-        b[i] = s / l[(i, i)];
+        b[i] = s;
     }
     for i in (first..N).rev() {
-        let mut s = b[i];
+        let mut s = b[i] * l[(i, i)];
         for k in i + 1..N {
             s -= l[(k, i)] * b[k];
         }
-        b[i] = s / l[(i, i)];
+        b[i] = s;
     }
 }
 
@@ -265,7 +269,7 @@ impl<const N: usize> Chain<N> {
                 cs[j] = base.cos_phi;
                 sn[j] = base.sin_phi;
             } else {
-                let (s, c) = th[j].sin_cos();
+                let (s, c) = sin_cos(th[j]);
                 cs[j] = c;
                 sn[j] = s;
             }
@@ -383,8 +387,7 @@ impl<const N: usize> Chain<N> {
         let (mut x, mut z) = (base.r[0], base.r[1]);
         let (mut vx, mut vz) = (base.v[0], base.v[1]);
         for j in 0..N {
-            let (s, c) =
-                if j < self.first { (base.sin_phi, base.cos_phi) } else { th[j].sin_cos() };
+            let (s, c) = if j < self.first { (base.sin_phi, base.cos_phi) } else { sin_cos(th[j]) };
             x += self.h * c;
             z += self.h * s;
             vx -= self.h * om[j] * s;
@@ -396,7 +399,7 @@ impl<const N: usize> Chain<N> {
     /// The cup axis n = σ e⊥(θ_N) and the tangent e(θ_N) for a last-segment angle.
     #[inline(always)]
     pub fn cup_frame(&self, theta_n: f64) -> ([f64; 2], [f64; 2]) {
-        let (s, c) = theta_n.sin_cos();
+        let (s, c) = sin_cos(theta_n);
         ([-self.sigma * s, self.sigma * c], [c, s])
     }
 

@@ -116,6 +116,16 @@ pub enum FlexError {
         /// What failed.
         reason: &'static str,
     },
+    /// A command breaks a velocity limit or the travel window of PUMA joint 3 or 5 under the
+    /// reject policy (the arm layer's error, whose joint index counts within the schedule:
+    /// 0 is joint 3, 1 is joint 5).
+    #[error("PUMA joint {puma_joint}: {source}")]
+    JointLimit {
+        /// 3 or 5.
+        puma_joint: u8,
+        /// The arm layer's error.
+        source: PumaError,
+    },
     /// A limit, schedule or kinematics error of the arm layer (a velocity or joint-travel limit
     /// under the reject policy, a non-finite setpoint, …).
     #[error(transparent)]

@@ -60,7 +60,7 @@ pub struct SagProblem {
 }
 
 /// Newton work of a sag solve.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub struct SagStats {
     /// Newton iterations over all load steps of the accepted schedule.
     pub iterations: u32,
@@ -142,7 +142,8 @@ impl SagProblem {
         for j in self.first()..n {
             let prev = if j == 0 { self.clamp_angle } else { theta[j - 1] };
             let d = theta[j] - prev;
-            v += 0.5 * nn * if j == 0 { kappa1 } else { 1.0 } * d * d + self.load(j, 1.0) * theta[j].sin();
+            v += 0.5 * nn * if j == 0 { kappa1 } else { 1.0 } * d * d
+                + self.load(j, 1.0) * theta[j].sin();
         }
         v
     }

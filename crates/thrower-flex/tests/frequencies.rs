@@ -1,5 +1,6 @@
 //! Small oscillations and buckling of the chain against the reference tables (notes §3a, §3c,
 //! §8.1–8.4, §8.7), all through faer's generalized symmetric eigensolver.
+#![allow(clippy::float_cmp)] // the fixtures mark missing entries with -1, compared exactly.
 
 mod common;
 

@@ -12,7 +12,8 @@ use nalgebra::{SMatrix, SVector};
 use thrower_flex::statics::SagProblem;
 use thrower_flex::{FlexError, Variant};
 
-const VARIANTS: [(&str, Variant); 3] = [("c", Variant::C), ("c2k", Variant::C2k), ("p", Variant::P)];
+const VARIANTS: [(&str, Variant); 3] =
+    [("c", Variant::C), ("c2k", Variant::C2k), ("p", Variant::P)];
 
 fn down_deg(theta: &[f64]) -> Vec<f64> {
     theta.iter().map(|t| -t.to_degrees()).collect()
@@ -36,11 +37,19 @@ fn n3_statics_exactly() {
             let p = SagProblem::nondimensional(3, v, alpha, lambda);
             let sag = p.solve::<3>(&NewtonOptions::default()).unwrap();
             let (dv, _) = drops(&p, &sag.theta);
-            assert!((dv - want[0]).abs() <= tol, "({alpha}, {lambda}) {key}: dv {dv} vs {}", want[0]);
+            assert!(
+                (dv - want[0]).abs() <= tol,
+                "({alpha}, {lambda}) {key}: dv {dv} vs {}",
+                want[0]
+            );
             for (i, a) in down_deg(&sag.theta).iter().enumerate() {
                 // Degrees printed to 9 decimals: 1e-8 relative or 1e-9 degree absolute.
                 let w = want[i + 1];
-                assert!((a - w).abs() <= tol * w.abs().max(0.1), "({alpha}, {lambda}) {key} θ{}: {a} vs {w}", i + 1);
+                assert!(
+                    (a - w).abs() <= tol * w.abs().max(0.1),
+                    "({alpha}, {lambda}) {key} θ{}: {a} vs {w}",
+                    i + 1
+                );
             }
             assert!(sag.residual <= 1e-12);
             // The dense path (faer LU) finds the same equilibrium.
@@ -58,7 +67,8 @@ fn plain_newton_iterations_and_the_wrong_equilibrium() {
     let t = &f["newton_c"];
     let max_it = num(&t["max_iterations"]) as u32;
     let ftol = num(&t["residual_tolerance"]);
-    let plain = NewtonOptions { damping: Damping::None, ftol, xtol: 0.0, ..NewtonOptions::default() };
+    let plain =
+        NewtonOptions { damping: Damping::None, ftol, xtol: 0.0, ..NewtonOptions::default() };
     // Stopping rule: |R|inf < 1e-12 only (no step test), from Θ = 0, the full load at once,
     // gfi-ode's plain Newton with the analytic Jacobian.
     for row in f["sag_n3"]["rows"].as_array().unwrap() {
@@ -68,14 +78,20 @@ fn plain_newton_iterations_and_the_wrong_equilibrium() {
         }
         let p = SagProblem::nondimensional(3, Variant::C, alpha, lambda);
         let mut sys = FnSystemWithJacobian(
-            |x: &SVector<f64, 3>, r: &mut SVector<f64, 3>| p.residual_into(1.0, x.as_slice(), r.as_mut_slice()),
+            |x: &SVector<f64, 3>, r: &mut SVector<f64, 3>| {
+                p.residual_into(1.0, x.as_slice(), r.as_mut_slice())
+            },
             |x: &SVector<f64, 3>, j: &mut SMatrix<f64, 3, 3>| {
                 let m = p.jacobian(x.as_slice());
                 *j = SMatrix::from_fn(|r, c| m[(r, c)]);
             },
         );
         let sol = newton::solve(&mut sys, SVector::zeros(), &plain).unwrap();
-        assert!(sol.stats.iterations <= max_it, "({alpha}, {lambda}): {} iterations", sol.stats.iterations);
+        assert!(
+            sol.stats.iterations <= max_it,
+            "({alpha}, {lambda}): {} iterations",
+            sol.stats.iterations
+        );
         assert!(sol.stats.iterations >= 3, "({alpha}, {lambda}): the notes' 3-6");
         // Our solver (continuation in steps of at most 2) lands on the same equilibrium.
         let sag = p.solve::<3>(&plain).unwrap();
@@ -185,7 +201,11 @@ fn physical_stick_sag() {
         let pr = problem(3, v, true);
         let sag = pr.solve::<3>(&NewtonOptions::default()).unwrap();
         let want = num(&p["sag_n3_ball_cm"][key]);
-        assert!((drop_cm(&pr, &sag.theta) - want).abs() <= 0.05 + 1e-9, "{key}: {}", drop_cm(&pr, &sag.theta));
+        assert!(
+            (drop_cm(&pr, &sag.theta) - want).abs() <= 0.05 + 1e-9,
+            "{key}: {}",
+            drop_cm(&pr, &sag.theta)
+        );
     }
     for (ball, key) in [(true, "sag_continuum_ball_cm"), (false, "sag_continuum_stick_only_cm")] {
         let pr = problem(48, Variant::C2k, ball);

@@ -1,0 +1,1033 @@
+//! One throw of the flexible thrower: the paper's algorithm (its §4.1) with the event rules of
+//! the reference notes §2.5 and §9.
+//!
+//! 1. The static sag at the start pose (computed once per thrower, by gfi-ode's Newton with load
+//!    continuation); the cup face is checked there: the cup must push (F·n > 0).
+//! 2. Dormand–Prince (gfi-ode's `Dopri5`) with the ball attached. The release is an event on
+//!    F·n = 0 (falling), located inside the step on the dense output by gfi-ode's
+//!    `EventLocator` (the paper checked at step ends only).
+//! 3. Flight in closed form (no drag). The stick integrates on without the ball. Recapture is an
+//!    event: the ball passes through the cup plane (d·n falls through 0, d = r_b − r_N) with
+//!    |d·t| < R_cup. Recapture is armed only once d·n has exceeded the arming gap; a pass
+//!    outside the rim (a miss) disarms it until the ball is above the gap again; a ball that
+//!    never reaches the gap but is overtaken by the cup (d·n falls through −gap) counts too.
+//!    Then the ball takes the cup's state (the paper's rule) or a plastic impact conserves
+//!    momentum (the option of notes §2.5). If F·n ≤ 0 at once, the ball leaves again at once.
+//! 4. Landing on the floor (y = 0) in closed form; the result is the horizontal distance in mm.
+//!
+//! Every release and recapture counts as an event; when a release leaves no room in the event
+//! cap for a recapture and a further release, recapture is not armed again and the report says
+//! so.
+
+// Times are compared exactly on purpose: a cached evaluation is reused only at the very time
+// and state it was made at.
+#![allow(clippy::float_cmp)]
+
+use std::cell::Cell;
+
+use gfi_ode::{
+    Control, Direction, Dopri5, Dopri5Options, EventAction, EventFunctions, EventLocator, Observer,
+    Step, StiffnessMode,
+};
+use puma_rccl::{
+    Arm, Interpolation, JointLimits, LimitPolicy, PUMA_VELOCITY_LIMITS, VelocitySchedule, puma760,
+};
+use serde::{Deserialize, Serialize};
+
+use crate::base::{BaseMotion, BaseState, PumaBase, PumaSetup};
+use crate::chain::{Chain, ChainState};
+use crate::error::{FlexError, Phase};
+use crate::model::ChainSpec;
+use crate::params::{CupParams, RecaptureRule, StickParams, finite, positive};
+use crate::statics::{Sag, SagProblem, SagStats};
+
+/// Steps per throw (the paper's six 200 ms steps).
+pub const STEPS: usize = 6;
+
+/// Action components: joints 3 and 5, six setpoints each, joint-major.
+pub const ACTION_DIM: usize = 2 * STEPS;
+
+/// Capacity of the event log kept in every report (events past it are counted, not logged).
+pub const EVENT_LOG: usize = 32;
+
+/// Everything a thrower needs. Defaults are the reference notes' proposals (§4, §9): see
+/// `docs/thrower-flex.md` for which is the paper's and which is ours.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlexConfig {
+    /// The stick (steel 30 × 1.2 mm, L = 0.9 m, N = 3, variant P, rods, ζ₁ = 0.02).
+    pub stick: StickParams,
+    /// Ball (and cup) mass M (kg), 0.0577.
+    pub ball_mass: f64,
+    /// Gravity g (m/s²), 9.81.
+    pub gravity: f64,
+    /// The cup and its event rules.
+    pub cup: CupParams,
+    /// Where the PUMA 760 stands and how the stick is mounted.
+    pub arm: PumaSetup,
+    /// RCCL-style interpolation of the setpoints (quintic blends, τ = 50 ms).
+    pub interpolation: Interpolation,
+    /// Step length T (s), 0.2.
+    pub step_time: f64,
+    /// Velocity limits of joints 3 and 5 (rad/s): 0.5× the notes' §5.2 values, 50 and 65°/s.
+    pub velocity_limits: [f64; 2],
+    /// Joint-travel window of joints 3 and 5 relative to the start (rad), [−20°, +80°]
+    /// (intersected with the arm's ranges); `None` leaves only the arm's ranges.
+    pub travel_window: Option<[f64; 2]>,
+    /// Reject (default) or clip commands outside the limits.
+    pub limit_policy: LimitPolicy,
+    /// Integrator tolerance, rtol = atol (1e-6).
+    pub tolerance: f64,
+    /// Event location tolerance in time (s), 1e-10.
+    pub event_tolerance: f64,
+    /// Simulated time from the start of the motion (s), 2.0 (the paper's 100 × 20 ms).
+    pub horizon: f64,
+    /// Interval of the recorded stick shapes (s), 0.02.
+    pub output_interval: f64,
+    /// Record the stick's shape every `output_interval` (allocates; off by default).
+    pub record_shape: bool,
+    /// Step attempts allowed per integration phase (Hairer's NMAX), 100 000.
+    pub max_steps: u64,
+    /// What the integrator's stiffness test does (stop with an error by default).
+    pub stiffness: StiffnessMode,
+    /// Stop integrating the stick once the ball can provably not be recaptured: the arm is at
+    /// rest and the ball is more than L + R_cup ahead of the clamp, moving away (the chain
+    /// reaches no farther than L from the clamp). Exact: the landing is the same (on by
+    /// default; off integrates to the landing or the horizon).
+    pub stop_when_clear: bool,
+}
+
+impl Default for FlexConfig {
+    fn default() -> Self {
+        Self {
+            stick: StickParams::default(),
+            ball_mass: 0.0577,
+            gravity: 9.81,
+            cup: CupParams::default(),
+            arm: PumaSetup::default(),
+            interpolation: Interpolation::Quintic { tau: 0.05 },
+            step_time: 0.2,
+            velocity_limits: [0.5 * PUMA_VELOCITY_LIMITS[2], 0.5 * PUMA_VELOCITY_LIMITS[4]],
+            travel_window: Some([(-20f64).to_radians(), 80f64.to_radians()]),
+            limit_policy: LimitPolicy::Reject,
+            tolerance: 1e-6,
+            event_tolerance: 1e-10,
+            horizon: 2.0,
+            output_interval: 0.02,
+            record_shape: false,
+            max_steps: 100_000,
+            stiffness: StiffnessMode::Stop,
+            stop_when_clear: true,
+        }
+    }
+}
+
+impl FlexConfig {
+    /// Checks every parameter (the stick, the cup, the arm set-up, limits, tolerances, times).
+    pub fn validate(&self) -> Result<(), FlexError> {
+        self.stick.validate()?;
+        positive("ball mass", self.ball_mass)?;
+        positive("gravity", self.gravity)?;
+        self.cup.validate()?;
+        self.arm.validate()?;
+        positive("step time", self.step_time)?;
+        if let Interpolation::Cubic { tau } | Interpolation::Quintic { tau } = self.interpolation
+            && !(tau > 0.0 && tau <= 0.5 * self.step_time)
+        {
+            return Err(FlexError::InvalidParameter {
+                name: "tau",
+                value: tau,
+                reason: "blend half-width must lie in (0, T/2]",
+            });
+        }
+        positive("velocity limit (joint 3)", self.velocity_limits[0])?;
+        positive("velocity limit (joint 5)", self.velocity_limits[1])?;
+        if let Some([lo, hi]) = self.travel_window {
+            finite("travel window (low)", lo)?;
+            finite("travel window (high)", hi)?;
+            if !(lo <= 0.0 && hi >= 0.0) {
+                return Err(FlexError::InvalidParameter {
+                    name: "travel window",
+                    value: if lo > 0.0 { lo } else { hi },
+                    reason: "must contain the start (low <= 0 <= high)",
+                });
+            }
+        }
+        positive("tolerance", self.tolerance)?;
+        if self.tolerance >= 1.0 {
+            return Err(FlexError::InvalidParameter {
+                name: "tolerance",
+                value: self.tolerance,
+                reason: "must be < 1",
+            });
+        }
+        positive("event tolerance", self.event_tolerance)?;
+        positive("horizon", self.horizon)?;
+        positive("output interval", self.output_interval)?;
+        if self.max_steps == 0 {
+            return Err(FlexError::InvalidParameter {
+                name: "max steps",
+                value: 0.0,
+                reason: "must be >= 1",
+            });
+        }
+        Ok(())
+    }
+
+    fn dopri_options(&self, h0: Option<f64>) -> Dopri5Options {
+        Dopri5Options {
+            h0,
+            max_steps: self.max_steps,
+            stiffness: self.stiffness,
+            ..Dopri5Options::with_tolerance(self.tolerance)
+        }
+    }
+}
+
+/// What happened to the ball.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum EventKind {
+    /// The cup stopped pushing: F·n fell through 0.
+    Release,
+    /// The ball passed through the cup bottom within the rim.
+    Recapture,
+    /// The ball passed through the cup plane outside the rim.
+    Miss,
+}
+
+/// One logged event.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ThrowEvent {
+    /// What happened.
+    pub kind: EventKind,
+    /// When (s, schedule clock: the first setpoint starts at 0).
+    pub t: f64,
+}
+
+/// The first [`EVENT_LOG`] events of a throw, in time order, in a fixed-size buffer (a throw
+/// allocates nothing).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EventLog {
+    items: [ThrowEvent; EVENT_LOG],
+    len: u32,
+}
+
+impl Default for EventLog {
+    fn default() -> Self {
+        Self { items: [ThrowEvent { kind: EventKind::Release, t: 0.0 }; EVENT_LOG], len: 0 }
+    }
+}
+
+impl EventLog {
+    fn push(&mut self, kind: EventKind, t: f64) {
+        if (self.len as usize) < EVENT_LOG {
+            self.items[self.len as usize] = ThrowEvent { kind, t };
+            self.len += 1;
+        }
+    }
+
+    /// The logged events.
+    pub fn as_slice(&self) -> &[ThrowEvent] {
+        &self.items[..self.len as usize]
+    }
+}
+
+/// The stick and the ball at one output time.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ShapeFrame {
+    /// Time (s).
+    pub t: f64,
+    /// Node positions r₀ (the clamp) .. r_N (the cup) (m).
+    pub nodes: Vec<[f64; 2]>,
+    /// The ball's position (m).
+    pub ball: [f64; 2],
+    /// Whether the ball is in the cup.
+    pub attached: bool,
+}
+
+/// Integrator work of one throw, summed over its phases.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct ThrowStats {
+    /// Right-hand-side evaluations by the integrator.
+    pub rhs_evals: u64,
+    /// Accepted steps.
+    pub accepted: u64,
+    /// Rejected steps (Hairer's NREJCT, summed).
+    pub rejected: u64,
+    /// Event-function evaluations that needed new work (cache misses).
+    pub event_evals: u64,
+    /// Integration phases (solves).
+    pub phases: u32,
+}
+
+/// What one throw produced.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ThrowReport {
+    /// Landing distance (mm): the forward coordinate of the landing point, from the robot's base
+    /// axis along the throw (the arm's plane lies `lateral offset` to the side of the axis).
+    pub landing_mm: f64,
+    /// The full horizontal distance of the landing point from the base axis (mm),
+    /// √(landing² + d₃²).
+    pub landing_radial_mm: f64,
+    /// Landing time (s).
+    pub landing_time: f64,
+    /// Releases.
+    pub releases: u32,
+    /// Recaptures.
+    pub recaptures: u32,
+    /// Passes through the cup plane outside the rim.
+    pub misses: u32,
+    /// Time of the first release (s).
+    pub first_release_time: f64,
+    /// Time of the final release, the one the ball lands from (s).
+    pub final_release_time: f64,
+    /// The last recapture's time (s), if any.
+    pub last_recapture_time: Option<f64>,
+    /// Cup position at the final release (m, throw plane).
+    pub release_position: [f64; 2],
+    /// Ball velocity at the final release (m/s).
+    pub release_velocity: [f64; 2],
+    /// Whether the event cap stopped recapture.
+    pub event_cap_hit: bool,
+    /// The first [`EVENT_LOG`] events, in time order.
+    pub events: EventLog,
+    /// The largest tip deflection from the rigid stick's tip, over the accepted steps (m).
+    pub max_tip_deflection: f64,
+    /// The paper's effort: puma-rccl's discrete sum of squared joint accelerations of the
+    /// executed schedule ((rad/s²)²).
+    pub effort: f64,
+    /// Setpoints changed by the clip policy.
+    pub clipped_setpoints: u32,
+    /// The Newton work of the initial sag.
+    pub sag: SagStats,
+    /// Integrator statistics.
+    pub stats: ThrowStats,
+    /// The stick's shape every `output_interval` (when recording).
+    pub shape: Vec<ShapeFrame>,
+}
+
+/// The ball in flight: closed-form ballistics from (p, v) at t0.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Flight {
+    p: [f64; 2],
+    v: [f64; 2],
+    t0: f64,
+    g: f64,
+}
+
+impl Flight {
+    #[inline(always)]
+    fn at(&self, t: f64) -> ([f64; 2], [f64; 2]) {
+        let s = t - self.t0;
+        (
+            [self.p[0] + self.v[0] * s, self.p[1] + self.v[1] * s - 0.5 * self.g * s * s],
+            [self.v[0], self.v[1] - self.g * s],
+        )
+    }
+
+    /// When the ball reaches y = 0.
+    fn landing_time(&self) -> f64 {
+        if self.p[1] <= 0.0 {
+            return self.t0;
+        }
+        let vy = self.v[1];
+        self.t0 + (vy + (vy * vy + 2.0 * self.g * self.p[1]).sqrt()) / self.g
+    }
+}
+
+/// The last right-hand-side evaluation, for reuse by the observers at the step end.
+#[derive(Debug, Clone, Copy)]
+struct LastEval<const N: usize> {
+    t: f64,
+    y: ChainState<N>,
+    base: BaseState,
+    normal_force: f64,
+}
+
+struct Cache<const N: usize>(Cell<Option<LastEval<N>>>);
+
+impl<const N: usize> Cache<N> {
+    #[inline(always)]
+    fn hit(&self, t: f64, y: &ChainState<N>) -> Option<LastEval<N>> {
+        use gfi_ode::State;
+        self.0.get().filter(|e| e.t == t && e.y.as_slice() == y.as_slice())
+    }
+}
+
+/// Release: F·n falls through zero.
+struct ReleaseEvent<'a, const N: usize, B> {
+    chain: &'a Chain<N>,
+    base: &'a B,
+    cache: &'a Cache<N>,
+    evals: u64,
+}
+
+impl<const N: usize, B: BaseMotion> EventFunctions<ChainState<N>, 1> for ReleaseEvent<'_, N, B> {
+    #[inline]
+    fn eval(&mut self, t: f64, y: &ChainState<N>, g: &mut [f64; 1]) {
+        g[0] = match self.cache.hit(t, y) {
+            Some(e) => e.normal_force,
+            None => {
+                self.evals += 1;
+                self.chain.evaluate(&self.base.state(t), y, true).normal_force
+            }
+        };
+    }
+    fn on_event(&mut self, _index: usize, _t: f64, _y: &ChainState<N>) -> EventAction {
+        EventAction::Stop
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Arming {
+    /// Just released: the ball has not yet left the cup plane by the gap.
+    Fresh,
+    /// The ball was above the gap: a pass through the plane within the rim is a recapture.
+    Armed,
+    /// The last pass was outside the rim: wait until the ball is above the gap again.
+    Missed,
+}
+
+/// Recapture: g₀ = d·n − gap (rising: arm), g₁ = d·n (falling: recapture or miss when armed),
+/// g₂ = d·n + gap (falling: recapture or miss when fresh), g₃ = min(t − t_rest, clearance)
+/// (rising: the ball is clear for good; only with `stop_when_clear`).
+struct RecaptureEvents<'a, const N: usize, B> {
+    chain: &'a Chain<N>,
+    base: &'a B,
+    cache: &'a Cache<N>,
+    flight: Flight,
+    gap: f64,
+    radius: f64,
+    state: Arming,
+    misses: u32,
+    miss_times: [f64; 4],
+    recaptured: bool,
+    clear: bool,
+    reach: f64,
+    rest_from: f64,
+    evals: u64,
+}
+
+/// How far the ball is beyond the stick's reach, ahead of the clamp in the direction it
+/// moves horizontally: (x_b − x₀)·sign(v_x) − reach (negative when it could still come back).
+#[inline(always)]
+fn clearance(flight: &Flight, base: &BaseState, t: f64, reach: f64) -> f64 {
+    let (b, v) = flight.at(t);
+    let dir = if v[0] > 0.0 {
+        1.0
+    } else if v[0] < 0.0 {
+        -1.0
+    } else {
+        return -reach;
+    };
+    (b[0] - base.r[0]) * dir - reach
+}
+
+impl<const N: usize, B: BaseMotion> RecaptureEvents<'_, N, B> {
+    /// d·n, d·t and g₃ at (t, y).
+    #[inline(always)]
+    fn offsets(&mut self, t: f64, y: &ChainState<N>) -> (f64, f64, f64) {
+        let base = match self.cache.hit(t, y) {
+            Some(e) => e.base,
+            None => {
+                self.evals += 1;
+                self.base.state(t)
+            }
+        };
+        let (tip, _, theta_n) = self.chain.tip(&base, y);
+        let (b, _) = self.flight.at(t);
+        let d = [b[0] - tip[0], b[1] - tip[1]];
+        let (n, tang) = self.chain.cup_frame(theta_n);
+        let g3 = (t - self.rest_from).min(clearance(&self.flight, &base, t, self.reach));
+        (d[0] * n[0] + d[1] * n[1], d[0] * tang[0] + d[1] * tang[1], g3)
+    }
+
+    fn pass(&mut self, t: f64, y: &ChainState<N>) -> EventAction {
+        let (_, dt, _) = self.offsets(t, y);
+        if dt.abs() < self.radius {
+            self.recaptured = true;
+            EventAction::Stop
+        } else {
+            if (self.misses as usize) < self.miss_times.len() {
+                self.miss_times[self.misses as usize] = t;
+            }
+            self.misses += 1;
+            self.state = Arming::Missed;
+            EventAction::Continue
+        }
+    }
+}
+
+impl<const N: usize, B: BaseMotion> EventFunctions<ChainState<N>, 4> for RecaptureEvents<'_, N, B> {
+    #[inline]
+    fn eval(&mut self, t: f64, y: &ChainState<N>, g: &mut [f64; 4]) {
+        let (dn, _, g3) = self.offsets(t, y);
+        *g = [dn - self.gap, dn, dn + self.gap, g3];
+    }
+    fn on_event(&mut self, index: usize, t: f64, y: &ChainState<N>) -> EventAction {
+        match (index, self.state) {
+            (0, _) => {
+                self.state = Arming::Armed;
+                EventAction::Continue
+            }
+            (1, Arming::Armed) | (2, Arming::Fresh) => self.pass(t, y),
+            (3, _) => {
+                self.clear = true;
+                EventAction::Stop
+            }
+            _ => EventAction::Continue,
+        }
+    }
+}
+
+/// Tracks the largest tip deflection at step ends and records shapes at output times.
+struct Tracker<'a, const N: usize, B> {
+    chain: &'a Chain<N>,
+    base: &'a B,
+    cache: &'a Cache<N>,
+    max_deflection: f64,
+    flight: Option<Flight>,
+    record: Option<&'a mut Vec<ShapeFrame>>,
+    out_times: &'a [f64],
+    next_out: usize,
+    scratch: ChainState<N>,
+    evals: u64,
+}
+
+impl<const N: usize, B: BaseMotion> Tracker<'_, N, B> {
+    fn frame(&mut self, t: f64, y: &ChainState<N>) {
+        let base = self.base.state(t);
+        let nodes = self.chain.nodes(&base, y);
+        let (ball, attached) = match self.flight {
+            Some(f) => (f.at(t).0, false),
+            None => (nodes[N], true),
+        };
+        if let Some(rec) = self.record.as_deref_mut() {
+            rec.push(ShapeFrame { t, nodes, ball, attached });
+        }
+    }
+}
+
+impl<const N: usize, B: BaseMotion> Observer<ChainState<N>> for Tracker<'_, N, B> {
+    fn wants_dense(&self) -> bool {
+        self.record.is_some()
+    }
+    fn start(&mut self, t0: f64, y0: &ChainState<N>) -> Control {
+        if self.record.is_some() {
+            while self.next_out < self.out_times.len() && self.out_times[self.next_out] <= t0 {
+                if self.out_times[self.next_out] == t0 {
+                    self.frame(t0, y0);
+                }
+                self.next_out += 1;
+            }
+        }
+        Control::Continue
+    }
+    fn step(&mut self, step: &Step<'_, ChainState<N>>) -> Control {
+        let mut y = self.scratch;
+        if step.state_at(step.t, &mut y) {
+            let base = match self.cache.hit(step.t, &y) {
+                Some(e) => e.base,
+                None => {
+                    self.evals += 1;
+                    self.base.state(step.t)
+                }
+            };
+            let d = self.chain.tip_deflection(&base, &y);
+            if d > self.max_deflection {
+                self.max_deflection = d;
+            }
+        }
+        if self.record.is_some() {
+            while self.next_out < self.out_times.len() && self.out_times[self.next_out] <= step.t {
+                let t = self.out_times[self.next_out];
+                let mut s = self.scratch;
+                if step.state_at(t, &mut s) {
+                    self.frame(t, &s);
+                }
+                self.next_out += 1;
+            }
+        }
+        Control::Continue
+    }
+}
+
+/// The flexible thrower for N segments (N = 3 for the paper's model): a PUMA 760 driving the
+/// stick through joints 3 and 5. Holds its workspace (the schedule is reused), so a throw
+/// allocates nothing; clone one per thread for parallel throws.
+#[derive(Debug, Clone)]
+pub struct FlexThrower<const N: usize> {
+    config: FlexConfig,
+    spec: ChainSpec,
+    chain: Chain<N>,
+    arm: Arm<6>,
+    limits: JointLimits,
+    base: PumaBase,
+    sag: Sag<N>,
+    y0: ChainState<N>,
+    start_normal_force: f64,
+    out_times: Vec<f64>,
+    bounds: gfi_core::ActionBounds,
+}
+
+impl<const N: usize> FlexThrower<N> {
+    /// Builds a thrower: checks `config`, resolves the dissipation, finds the static sag at the
+    /// start pose (gfi-ode's Newton with load continuation) and checks that the cup face holds
+    /// the ball there.
+    pub fn new(config: FlexConfig) -> Result<Self, FlexError> {
+        config.validate()?;
+        if config.stick.segments != N {
+            return Err(FlexError::InvalidSegments {
+                segments: config.stick.segments,
+                reason: "the thrower is built for another N",
+            });
+        }
+        let spec = ChainSpec::new(config.stick, config.ball_mass, config.gravity)?;
+        let chain = Chain::<N>::new(&spec, config.cup.face)?;
+        let arm = puma760();
+        let start = [config.arm.q3, config.arm.q5];
+        let mut limits = JointLimits::of_arm(&arm, &[2, 4])?;
+        limits.v_max = config.velocity_limits.to_vec();
+        if let Some([lo, hi]) = config.travel_window {
+            for j in 0..2 {
+                limits.q_min[j] = limits.q_min[j].max(start[j] + lo);
+                limits.q_max[j] = limits.q_max[j].min(start[j] + hi);
+            }
+        }
+        let mut schedule = VelocitySchedule::new(
+            &start,
+            &[0.0; ACTION_DIM],
+            STEPS,
+            config.step_time,
+            config.interpolation,
+        )?;
+        // The start posture must lie within the limits (a zero command moves nothing).
+        schedule.enforce_limits_counted(&limits, LimitPolicy::Reject).map_err(limit_error)?;
+        let base = PumaBase::new(&arm, config.arm, schedule)?;
+        let rest = base.state(base.span().0);
+        let problem = SagProblem {
+            segments: N,
+            variant: config.stick.variant,
+            length: config.stick.length,
+            ei: config.stick.ei,
+            weight_per_length: config.stick.mu * config.gravity,
+            tip_load: config.ball_mass * config.gravity,
+            clamp_angle: rest.phi,
+        };
+        let sag = problem.solve::<N>(&gfi_ode::NewtonOptions::default())?;
+        let y0 = ChainState::new(spec.first(), &sag.theta, &[0.0; N]);
+        let start_normal_force = chain.evaluate(&rest, &y0, true).normal_force;
+        if start_normal_force.is_nan() || start_normal_force <= 0.0 {
+            return Err(FlexError::CupCannotHold {
+                face: config.cup.face,
+                normal_force: start_normal_force,
+            });
+        }
+        let (t0, _) = base.span();
+        let count = (config.horizon / config.output_interval).floor() as usize;
+        let out_times = (0..=count).map(|k| t0 + k as f64 * config.output_interval).collect();
+        let bounds = crate::plant::bounds_of(config.velocity_limits)?;
+        Ok(Self {
+            config,
+            spec,
+            chain,
+            arm,
+            limits,
+            base,
+            sag,
+            y0,
+            start_normal_force,
+            out_times,
+            bounds,
+        })
+    }
+
+    /// The action bounds: ±the velocity limit of each joint on its six setpoints (the plant's
+    /// bounds).
+    pub fn action_bounds(&self) -> &gfi_core::ActionBounds {
+        &self.bounds
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &FlexConfig {
+        &self.config
+    }
+
+    /// The chain specification (with the resolved dissipation coefficient).
+    pub fn spec(&self) -> &ChainSpec {
+        &self.spec
+    }
+
+    /// The fixed-size equations of motion.
+    pub fn chain(&self) -> &Chain<N> {
+        &self.chain
+    }
+
+    /// The arm model (puma-rccl's PUMA 760).
+    pub fn arm(&self) -> &Arm<6> {
+        &self.arm
+    }
+
+    /// The limits of joints 3 and 5 in force (velocity limits and the travel window).
+    pub fn limits(&self) -> &JointLimits {
+        &self.limits
+    }
+
+    /// The static sag at the start pose.
+    pub fn sag(&self) -> &Sag<N> {
+        &self.sag
+    }
+
+    /// The initial state (the sag, at rest).
+    pub fn initial_state(&self) -> ChainState<N> {
+        self.y0
+    }
+
+    /// F·n at the start (N): the cup's push on the ball at rest.
+    pub fn start_normal_force(&self) -> f64 {
+        self.start_normal_force
+    }
+
+    /// The clamp motion of the last throw (or of the zero command before any).
+    pub fn base(&self) -> &PumaBase {
+        &self.base
+    }
+
+    /// Runs the throw's event logic (attached phase, release, flight, recapture, landing) on
+    /// another clamp motion, from the state `y0` over `[t0, t1]`: for studies and tests (a
+    /// clamp at rest keeps the ball; a free fall unloads the cup). No shapes are recorded.
+    pub fn simulate_on<B: BaseMotion>(
+        &self,
+        base: &B,
+        y0: ChainState<N>,
+        t0: f64,
+        t1: f64,
+    ) -> Result<ThrowReport, FlexError> {
+        finite("start time", t0)?;
+        finite("end time", t1)?;
+        simulate(&self.config, &self.chain, base, y0, (t0, t1), &[], None)
+    }
+
+    /// The joint-3/joint-5 schedule of `action` after the limit policy, and how many setpoints
+    /// the clip policy changed (allocates a new schedule; the throw itself reuses its own).
+    pub fn schedule(
+        &self,
+        action: &[f64; ACTION_DIM],
+    ) -> Result<(VelocitySchedule, usize), FlexError> {
+        check_action(action)?;
+        let mut s = self.base.schedule().clone();
+        s.set_setpoints(action)?;
+        let clipped = s
+            .enforce_limits_counted(&self.limits, self.config.limit_policy)
+            .map_err(limit_error)?;
+        Ok((s, clipped))
+    }
+
+    /// The paper's effort of `action`: puma-rccl's discrete sum of squared joint accelerations,
+    /// of the schedule the throw would execute.
+    pub fn effort(&self, action: &[f64; ACTION_DIM]) -> Result<f64, FlexError> {
+        Ok(self.schedule(action)?.0.discrete_effort())
+    }
+
+    /// One throw of `action` (joint-major: joint 3 × 6, joint 5 × 6, rad/s). Allocates nothing
+    /// unless shapes are recorded (and except for the error values of a failed throw).
+    pub fn throw(&mut self, action: &[f64; ACTION_DIM]) -> Result<ThrowReport, FlexError> {
+        check_action(action)?;
+        let schedule = self.base.schedule_mut();
+        schedule.set_setpoints(action)?;
+        let clipped = schedule
+            .enforce_limits_counted(&self.limits, self.config.limit_policy)
+            .map_err(limit_error)?;
+        self.base.refresh();
+        let effort = self.base.schedule().discrete_effort();
+        let mut shape = Vec::new();
+        let span = (self.base.span().0, self.base.span().0 + self.config.horizon);
+        let mut report = simulate(
+            &self.config,
+            &self.chain,
+            &self.base,
+            self.y0,
+            span,
+            &self.out_times,
+            if self.config.record_shape { Some(&mut shape) } else { None },
+        )?;
+        report.effort = effort;
+        report.clipped_setpoints = clipped as u32;
+        report.sag = self.sag.stats;
+        report.landing_radial_mm = {
+            let d3 = 1000.0 * self.base.lateral_offset();
+            (report.landing_mm * report.landing_mm + d3 * d3).sqrt()
+        };
+        report.shape = shape;
+        Ok(report)
+    }
+}
+
+/// Names the PUMA joint of a limit error of the two-joint schedule.
+fn limit_error(e: puma_rccl::PumaError) -> FlexError {
+    use puma_rccl::PumaError as P;
+    match e {
+        P::VelocityLimit { joint, .. } | P::PositionLimit { joint, .. } => {
+            FlexError::JointLimit { puma_joint: if joint == 0 { 3 } else { 5 }, source: e }
+        }
+        other => FlexError::Puma(other),
+    }
+}
+
+fn check_action(action: &[f64; ACTION_DIM]) -> Result<(), FlexError> {
+    match action.iter().position(|v| !v.is_finite()) {
+        Some(index) => Err(FlexError::NonFinite { what: "action", index, value: action[index] }),
+        None => Ok(()),
+    }
+}
+
+/// Where an attached or flying solve ended.
+enum PhaseEnd {
+    /// The event (release, or recapture) at this time; the state is there.
+    Event(f64),
+    /// The end time was reached without the event.
+    End,
+}
+
+/// Runs the event loop of one throw on `[t_start, t_end]` from the rest state `y0` under the
+/// clamp motion `base`.
+pub(crate) fn simulate<const N: usize, B: BaseMotion>(
+    config: &FlexConfig,
+    chain: &Chain<N>,
+    base: &B,
+    y0: ChainState<N>,
+    (t_start, t_end): (f64, f64),
+    out_times: &[f64],
+    mut record: Option<&mut Vec<ShapeFrame>>,
+) -> Result<ThrowReport, FlexError> {
+    let cup = &config.cup;
+    let cache = Cache::<N>(Cell::new(None));
+    let mut stats = ThrowStats::default();
+    let mut y = y0;
+    let mut t = t_start;
+    let mut h_next: Option<f64> = None;
+    let mut max_deflection = 0.0_f64;
+    let mut next_out = 0usize;
+    let mut log = EventLog::default();
+    let (mut releases, mut recaptures, mut misses) = (0u32, 0u32, 0u32);
+    let mut first_release = f64::NAN;
+    let mut last_recapture = None;
+    let mut cap_hit = false;
+    let mut flight;
+    let reach = chain.spec().stick.length + cup.radius;
+    let rest_from = match (config.stop_when_clear, base.at_rest_from()) {
+        (true, Some(t)) => t,
+        _ => f64::INFINITY,
+    };
+    loop {
+        // ---- The ball rides in the cup until F·n falls through 0. ----
+        let fn_now = chain.evaluate(&base.state(t), &y, true).normal_force;
+        stats.event_evals += 1;
+        if fn_now > 0.0 {
+            let mut last = (f64::NAN, base.state(t));
+            let mut system = |tt: f64, yy: &ChainState<N>, dy: &mut ChainState<N>| {
+                // Stages 6 and 7 of a step share their time: one clamp evaluation for both.
+                if tt != last.0 {
+                    last = (tt, base.state(tt));
+                }
+                let b = last.1;
+                let e = chain.rhs(&b, yy, dy, true);
+                cache.0.set(Some(LastEval {
+                    t: tt,
+                    y: *yy,
+                    base: b,
+                    normal_force: e.normal_force,
+                }));
+            };
+            let events_fn = ReleaseEvent { chain, base, cache: &cache, evals: 0 };
+            let locator =
+                EventLocator::new(events_fn, [Direction::Falling], config.event_tolerance, &y)
+                    .map_err(|source| FlexError::Integration {
+                        phase: Phase::Attached,
+                        t,
+                        source,
+                    })?;
+            let tracker = Tracker {
+                chain,
+                base,
+                cache: &cache,
+                max_deflection,
+                flight: None,
+                record: record.as_deref_mut(),
+                out_times,
+                next_out,
+                scratch: y,
+                evals: 0,
+            };
+            let mut observers = (locator, tracker);
+            let mut solver = Dopri5::new(config.dopri_options(h_next), &y)
+                .map_err(|source| FlexError::Integration { phase: Phase::Attached, t, source })?;
+            let out = solver
+                .solve(&mut system, t, &mut y, t_end, &mut observers)
+                .map_err(|source| FlexError::Integration { phase: Phase::Attached, t, source })?;
+            let (locator, tracker) = observers;
+            max_deflection = tracker.max_deflection;
+            next_out = tracker.next_out;
+            stats.event_evals += locator.functions().evals + tracker.evals;
+            add_stats(&mut stats, &out.stats);
+            h_next = Some(out.stats.h_next);
+            let end = if out.reached_end { PhaseEnd::End } else { PhaseEnd::Event(out.t) };
+            match end {
+                PhaseEnd::End => {
+                    return Err(FlexError::NeverReleased { horizon: t_end - t_start, releases });
+                }
+                PhaseEnd::Event(te) => t = te,
+            }
+        }
+        // ---- Release at t. ----
+        let b = base.state(t);
+        let (p, v, _) = chain.tip(&b, &y);
+        flight = Flight { p, v, t0: t, g: config.gravity };
+        releases += 1;
+        if releases == 1 {
+            first_release = t;
+        }
+        log.push(EventKind::Release, t);
+        let events_so_far = releases + recaptures;
+        let recapture_armed = events_so_far + 2 <= cup.event_cap;
+        if !recapture_armed {
+            cap_hit = true;
+        }
+        // ---- Flight until landing, the horizon, or a recapture. ----
+        let t_land = flight.landing_time();
+        let stop = t_land.min(t_end);
+        let mut recaptured = false;
+        let mut clear = false;
+        if stop > t {
+            let mut last = (f64::NAN, base.state(t));
+            let mut system = |tt: f64, yy: &ChainState<N>, dy: &mut ChainState<N>| {
+                if tt != last.0 {
+                    last = (tt, base.state(tt));
+                }
+                let b = last.1;
+                chain.rhs(&b, yy, dy, false);
+                cache.0.set(Some(LastEval { t: tt, y: *yy, base: b, normal_force: 0.0 }));
+            };
+            let tracker = Tracker {
+                chain,
+                base,
+                cache: &cache,
+                max_deflection,
+                flight: Some(flight),
+                record: record.as_deref_mut(),
+                out_times,
+                next_out,
+                scratch: y,
+                evals: 0,
+            };
+            let mut solver = Dopri5::new(config.dopri_options(h_next), &y)
+                .map_err(|source| FlexError::Integration { phase: Phase::Flying, t, source })?;
+            let (out, tracker_out, hit) = if recapture_armed {
+                let fns = RecaptureEvents {
+                    chain,
+                    base,
+                    cache: &cache,
+                    flight,
+                    gap: cup.arming_gap,
+                    radius: cup.radius,
+                    state: Arming::Fresh,
+                    misses: 0,
+                    miss_times: [0.0; 4],
+                    recaptured: false,
+                    clear: false,
+                    reach,
+                    rest_from,
+                    evals: 0,
+                };
+                let locator = EventLocator::new(
+                    fns,
+                    [Direction::Rising, Direction::Falling, Direction::Falling, Direction::Rising],
+                    config.event_tolerance,
+                    &y,
+                )
+                .map_err(|source| FlexError::Integration {
+                    phase: Phase::Flying,
+                    t,
+                    source,
+                })?;
+                let mut observers = (locator, tracker);
+                let out = solver
+                    .solve(&mut system, t, &mut y, stop, &mut observers)
+                    .map_err(|source| FlexError::Integration { phase: Phase::Flying, t, source })?;
+                let (locator, tracker) = observers;
+                let f = locator.into_functions();
+                stats.event_evals += f.evals;
+                for k in 0..(f.misses as usize).min(f.miss_times.len()) {
+                    log.push(EventKind::Miss, f.miss_times[k]);
+                }
+                misses += f.misses;
+                clear = f.clear;
+                (out, tracker, f.recaptured)
+            } else {
+                let mut tracker = tracker;
+                let out = solver
+                    .solve(&mut system, t, &mut y, stop, &mut tracker)
+                    .map_err(|source| FlexError::Integration { phase: Phase::Flying, t, source })?;
+                (out, tracker, false)
+            };
+            max_deflection = tracker_out.max_deflection;
+            next_out = tracker_out.next_out;
+            stats.event_evals += tracker_out.evals;
+            add_stats(&mut stats, &out.stats);
+            h_next = Some(out.stats.h_next);
+            if hit && !out.reached_end {
+                recaptured = true;
+            }
+            t = out.t;
+        }
+        if recaptured {
+            recaptures += 1;
+            last_recapture = Some(t);
+            log.push(EventKind::Recapture, t);
+            if config.cup.recapture == RecaptureRule::Plastic {
+                let (_, ball_v) = flight.at(t);
+                y = chain.plastic_impact(&base.state(t), &y, ball_v)?;
+            }
+            continue;
+        }
+        // In flight at the horizon: the landing counts only if recapture is impossible.
+        if t_land > t_end && !clear {
+            let b = base.state(t);
+            let free = t >= rest_from && clearance(&flight, &b, t, reach) >= 0.0;
+            if !(config.stop_when_clear && free) {
+                return Err(FlexError::HorizonTooShort {
+                    horizon: t_end - t_start,
+                    landing_time: t_land,
+                });
+            }
+        }
+        let (landing, _) = flight.at(t_land);
+        return Ok(ThrowReport {
+            landing_mm: 1000.0 * landing[0],
+            landing_radial_mm: 1000.0 * landing[0].abs(),
+            landing_time: t_land,
+            releases,
+            recaptures,
+            misses,
+            first_release_time: first_release,
+            final_release_time: flight.t0,
+            last_recapture_time: last_recapture,
+            release_position: flight.p,
+            release_velocity: flight.v,
+            event_cap_hit: cap_hit,
+            events: log,
+            max_tip_deflection: max_deflection,
+            effort: 0.0,
+            clipped_setpoints: 0,
+            sag: SagStats::default(),
+            stats,
+            shape: Vec::new(),
+        });
+    }
+}
+
+fn add_stats(total: &mut ThrowStats, s: &gfi_ode::Stats) {
+    total.rhs_evals += s.rhs_evals;
+    total.accepted += s.naccpt;
+    total.rejected += s.nrejct;
+    total.phases += 1;
+}
