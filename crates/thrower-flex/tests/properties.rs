@@ -1,5 +1,6 @@
 //! Random commands on random valid configurations: a finite result or a typed error, never a
 //! panic and never a NaN.
+#![allow(clippy::float_cmp)] // the plant reports the throw's number, bit for bit.
 
 use gfi_core::Plant;
 use proptest::prelude::*;
