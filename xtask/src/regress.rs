@@ -12,7 +12,9 @@ use serde_json::{Value, json};
 
 use crate::{run_table2, tidy};
 
-const CELLS: [&str; 4] = ["gfi", "gfi_are", "rfi", "moore"];
+/// The learners' cells, under both scorings.
+const CELLS: [&str; 5] = ["gfi_paper", "gfi_paper_are", "gfi_ours", "rfi", "moore"];
+const SCORINGS: [&str; 2] = ["best_entry", "bracketing"];
 const TOLERANCE: f64 = 1e-9;
 
 fn summary(results: &Value) -> Value {
@@ -21,10 +23,16 @@ fn summary(results: &Value) -> Value {
         .map(|rows| {
             rows.iter()
                 .map(|r| {
-                    let mut o =
-                        json!({ "task": r["task"], "opt": r["opt"], "catch_up": r["catch_up"] });
-                    for c in CELLS {
-                        o[c] = r[c]["mean"].clone();
+                    let mut o = json!({ "task": r["task"], "opt": r["opt"] });
+                    for sc in SCORINGS {
+                        let mut cells = json!({
+                            "catch_up": r[sc]["catch_up"],
+                            "catch_up_ours": r[sc]["catch_up_ours"],
+                        });
+                        for c in CELLS {
+                            cells[c] = r[sc]["cells"][c]["mean"].clone();
+                        }
+                        o[sc] = cells;
                     }
                     o
                 })
@@ -75,12 +83,18 @@ pub(crate) fn regress() -> ExitCode {
     match (g, n) {
         (Some(g), Some(n)) if g.len() == n.len() => {
             for (gr, nr) in g.iter().zip(n) {
-                for key in ["opt", "catch_up", "gfi", "gfi_are", "rfi", "moore"] {
-                    if !close(&gr[key], &nr[key]) {
-                        drift.push(format!(
-                            "{} {key}: blessed {} now {}",
-                            gr["task"], gr[key], nr[key]
-                        ));
+                if !close(&gr["opt"], &nr["opt"]) {
+                    drift.push(format!(
+                        "{} opt: blessed {} now {}",
+                        gr["task"], gr["opt"], nr["opt"]
+                    ));
+                }
+                for sc in SCORINGS {
+                    for key in CELLS.iter().copied().chain(["catch_up", "catch_up_ours"]) {
+                        let (b, now) = (&gr[sc][key], &nr[sc][key]);
+                        if !close(b, now) {
+                            drift.push(format!("{} {sc} {key}: blessed {b} now {now}", gr["task"]));
+                        }
                     }
                 }
             }

@@ -84,11 +84,22 @@ impl Region {
 pub enum GoalChoice {
     /// Uniform over the desired region.
     Uniform,
-    /// Automatic Range Expansion along task dimension `axis`: with r_cur the largest value of
-    /// that component among in-range results, goals are uniform over the region with that
-    /// dimension cut to [lower, min(upper, r_cur + step)], step = `step_fraction` · (upper −
-    /// lower). Before any in-range result exists r_cur = lower. The other dimensions stay
-    /// uniform over the region. (The paper describes ARE only in words; this rule is ours.)
+    /// Automatic Range Expansion, the paper's reading ("it only attempts long throws that are
+    /// slightly outside the robot's current capabilities"): with r_cur the current capability,
+    /// the largest value of component `axis` among all results ([`Table::extent`]; the
+    /// region's lower end before there is one), every goal lies on the frontier, that
+    /// component uniform on [r_cur, min(upper, r_cur + step)], step = `step_fraction` · (upper
+    /// − lower), until r_cur reaches the upper end (the range is covered); then goals are
+    /// uniform over the region. The other dimensions stay uniform.
+    Frontier {
+        /// The expanding dimension (the throw distance: 0).
+        axis: usize,
+        /// Frontier width as a fraction of the region's extent along `axis`.
+        step_fraction: f64,
+    },
+    /// Range expansion that spends goals inside the reach too (the spec's rule, ours): goals
+    /// are uniform over the region with dimension `axis` cut to [lower, min(upper, r_cur +
+    /// step)], step = `step_fraction` · (upper − lower), r_cur as for [`GoalChoice::Frontier`].
     RangeExpansion {
         /// The expanding dimension (the throw distance: 0).
         axis: usize,
@@ -112,7 +123,8 @@ impl GoalChoice {
     pub fn validate(&self, n: usize) -> Result<(), GfiError> {
         let (axis, f) = match self {
             GoalChoice::Uniform => return Ok(()),
-            GoalChoice::RangeExpansion { axis, step_fraction } => (*axis, *step_fraction),
+            GoalChoice::RangeExpansion { axis, step_fraction }
+            | GoalChoice::Frontier { axis, step_fraction } => (*axis, *step_fraction),
             GoalChoice::OpenRangeExpansion { axis, step_fraction, min_step } => {
                 if !(min_step.is_finite() && *min_step >= 0.0) {
                     return Err(GfiError::InvalidConfig {
@@ -151,9 +163,18 @@ impl GoalChoice {
         region.validate(N)?;
         self.validate(N)?;
         let mut hi: [f64; N] = std::array::from_fn(|k| region.upper[k]);
+        let mut lo: [f64; N] = std::array::from_fn(|k| region.lower[k]);
         let reach = |axis: usize| table.reach(axis);
         match self {
             GoalChoice::Uniform => {}
+            GoalChoice::Frontier { axis, step_fraction } => {
+                let (l, u) = (region.lower[*axis], region.upper[*axis]);
+                let r = table.extent(*axis).max(l);
+                if r < u {
+                    lo[*axis] = r;
+                    hi[*axis] = u.min(r + step_fraction * (u - l));
+                }
+            }
             GoalChoice::RangeExpansion { axis, step_fraction } => {
                 let lo = region.lower[*axis];
                 let r = reach(*axis).max(lo);
@@ -165,6 +186,6 @@ impl GoalChoice {
                 hi[*axis] = r + (step_fraction * r.abs()).max(*min_step);
             }
         }
-        Ok(std::array::from_fn(|k| uniform(rng, region.lower[k], hi[k])))
+        Ok(std::array::from_fn(|k| uniform(rng, lo[k], hi[k])))
     }
 }

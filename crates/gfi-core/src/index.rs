@@ -584,38 +584,41 @@ impl<const D: usize> KdForest<D> {
         self.walk(&mut Knn { q, k, skip, out });
     }
 
-    /// The `k` points with the least `a + w · distance(q)`, ordered by (that key, id), into
-    /// `out` as (key, id, distance).
+    /// The `k` points with the least `wa · a + w · distance(q)` (`wa` > 0), ordered by (that
+    /// key, id), into `out` as (key, id, distance).
     pub fn least_a_plus_distance<R: Ranked>(
         &self,
         q: &[f64; D],
+        wa: f64,
         w: f64,
         k: usize,
         out: &mut Vec<R>,
     ) {
         struct Least<'q, 'o, R, const D: usize> {
             q: &'q [f64; D],
+            wa: f64,
             w: f64,
             k: usize,
             out: &'o mut Vec<R>,
         }
         impl<R: Ranked, const D: usize> Visitor<D> for Least<'_, '_, R, D> {
             fn node_bound(&self, n: &Node<D>) -> f64 {
-                n.min_a + self.w * box_dist2(self.q, &n.lo, &n.hi).sqrt()
+                // wa > 0 and rounding is monotone, so this stays a lower bound of the keys below.
+                self.wa * n.min_a + self.w * box_dist2(self.q, &n.lo, &n.hi).sqrt()
             }
             fn limit(&self) -> f64 {
                 if self.out.len() == self.k { self.out[self.k - 1].key() } else { f64::INFINITY }
             }
             fn visit(&mut self, it: &Item<D>) {
                 let d = dist2(&it.p, self.q).sqrt();
-                insert_ranked(self.out, self.k, R::new(it.a + self.w * d, it.id, d));
+                insert_ranked(self.out, self.k, R::new(self.wa * it.a + self.w * d, it.id, d));
             }
         }
         out.clear();
         if k == 0 {
             return;
         }
-        self.walk(&mut Least { q, w, k, out });
+        self.walk(&mut Least { q, wa, w, k, out });
     }
 
     /// Every point whose distance to `q` is at most its own `b`, into `out` (cleared first;
@@ -1175,7 +1178,7 @@ mod tests {
             prop_assert_eq!(&out, &want);
 
             let mut least: Vec<(f64, u32, f64)> = Vec::new();
-            f.least_a_plus_distance(&q, w, k, &mut least);
+            f.least_a_plus_distance(&q, 1.0, w, k, &mut least);
             let want = brute_sorted(&pts, |p, a, _| a + w * dist2(p, &q).sqrt());
             let got: Vec<(f64, u32)> = least.iter().map(|x| (x.0, x.1)).collect();
             prop_assert_eq!(&got[..], &want[..k.min(want.len())]);
@@ -1246,7 +1249,7 @@ mod tests {
             Some((5000, 1.0))
         );
         let mut out: Vec<(f64, u32, f64)> = Vec::new();
-        f.least_a_plus_distance(&[6.0, -6.0, 6.0, 6.0], 0.5, 2, &mut out);
+        f.least_a_plus_distance(&[6.0, -6.0, 6.0, 6.0], 1.0, 0.5, 2, &mut out);
         assert_eq!(out, vec![(0.5, 5000, 1.0), (1.0, 0, 0.0)]);
     }
 }

@@ -7,17 +7,35 @@ use crate::error::GfiError;
 use crate::goal::{GoalChoice, Region};
 use crate::index::SearchScratch;
 use crate::limits;
+use crate::local_linear::{self, EffortModel, LinearEffort, LocalLinearConfig};
 use crate::plant::{ActionBounds, Outcome, Plant};
 use crate::query::{Penalty, Scored, affine_weights, best_entries};
 use crate::rng::{GfiRng, standard_normal, stream, uniform, weighted_index};
 use crate::screen::{RunningMedian, log_p_within};
 use crate::table::{ActionSearch, Entry, Origin, Table};
 
-/// Parameters of the probability-of-success screen (see [`crate::screen`]). Defaults are the
-/// spec's proposals (ours, not the paper's).
+/// The units of the screen's tolerances and spreads and of the combinations' degeneracy
+/// threshold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Units {
+    /// In the plant's own units: result units for `tol`, `sigma0`, the result sensitivity floor
+    /// and `degenerate_tol`; effort units for `effort_tol`, `effort_sigma0`, `goal_effort` and
+    /// the effort sensitivity floor (the spec's defaults are for mm and (rad/s²)²).
+    Absolute,
+    /// Scale-free (ours): the result quantities are fractions of the desired region's width
+    /// (its largest extent; 1 if it has none), the effort quantities fractions of the running
+    /// effort scale, the median effort of the table's successful entries (1 until one exists or
+    /// while it is 0). Scaling a plant's results or efforts by any power of two then changes
+    /// nothing the learner decides (tested bit for bit).
+    Relative,
+}
+
+/// Parameters of the probability-of-success screen (see [`crate::screen`]). The `Default` is
+/// the spec's proposal in absolute units (the paper's configuration and Moore's);
+/// [`ScreenConfig::scale_free`] is ours.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ScreenConfig {
-    /// Result tolerance τ around the goal (result units; default 10).
+    /// Result tolerance τ around the goal (default 10 result units).
     pub tol: f64,
     /// Base spread σ0 of the result model (default 1).
     pub sigma0: f64,
@@ -39,6 +57,9 @@ pub struct ScreenConfig {
     /// How the nearest stored action is searched (default: budgeted, which is exact on tables
     /// of up to about 1500 entries and logarithmic in cost beyond; ours).
     pub action_search: ActionSearch,
+    /// The units of `tol`, `sigma0`, `goal_effort`, `effort_tol`, `effort_sigma0` and
+    /// `sensitivity_floor` (default absolute).
+    pub units: Units,
 }
 
 impl Default for ScreenConfig {
@@ -54,6 +75,25 @@ impl Default for ScreenConfig {
             predicted_effort: true,
             sensitivity_floor: 1e-6,
             action_search: ActionSearch::default(),
+            units: Units::Absolute,
+        }
+    }
+}
+
+impl ScreenConfig {
+    /// Our scale-free screen: τ = 0.4 % and σ0 = 0.04 % of the region's width (10 and 1 mm on
+    /// the 2.5 m task, the spec's values there), τ_e = 10 % and σ0_e = 1 % of the median
+    /// effort, spreads 7 × the median sensitivities.
+    pub fn scale_free() -> Self {
+        Self {
+            tol: 0.004,
+            sigma0: 0.0004,
+            spread_scale: 7.0,
+            effort_tol: 0.1,
+            effort_sigma0: 0.01,
+            sensitivity_floor: 1e-9,
+            units: Units::Relative,
+            ..Self::default()
         }
     }
 }
@@ -61,22 +101,33 @@ impl Default for ScreenConfig {
 /// How the n + 1 members of a combination are drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum CombinationWeighting {
-    /// Probability ∝ 1/(1 + rank)², rank by penalty for the current goal (default; the spec's
-    /// reading of "the 'best' points having a higher probability").
+    /// Probability ∝ 1/(1 + rank)², rank by penalty for the current goal (the spec's reading
+    /// of "the 'best' points having a higher probability"). Uses no goodness, so the table
+    /// keeps none.
     PenaltyRank,
     /// Probability ∝ (p_good + 0.05)² (the literal "good" samples), within the same pool.
     Goodness,
+    /// Probability ∝ (p_good + 0.05)² / (1 + rank)²: the best for the goal among the good.
+    RankAndGoodness,
 }
 
-/// Guided Table Fill In.
+impl CombinationWeighting {
+    /// Whether the weighting reads goodness (the table keeps goodness only then).
+    pub fn uses_goodness(self) -> bool {
+        !matches!(self, CombinationWeighting::PenaltyRank)
+    }
+}
+
+/// Guided Table Fill In. `GfiConfig::default()` is our best learner; [`GfiConfig::paper`] is
+/// the paper's algorithm with the spec's defaults.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GfiConfig {
-    /// Random modifications of the best entry per iteration (default 5).
+    /// Random modifications of the best entry per iteration (paper 5, ours 2).
     pub local_candidates: usize,
     /// Their per-component standard deviation as a fraction of the bound width (default
     /// 0.025, i.e. 0.05·v_max for bounds ±v_max).
     pub local_sigma_fraction: f64,
-    /// Interpolation/extrapolation candidates per iteration (default 5).
+    /// Interpolation/extrapolation candidates per iteration (paper 5, ours 2).
     pub combination_candidates: usize,
     /// How many of the lowest-penalty entries combinations are drawn from (default 32; under
     /// 1/(1+rank)² the ranks beyond hold under 2% of the weight).
@@ -85,15 +136,40 @@ pub struct GfiConfig {
     pub weighting: CombinationWeighting,
     /// Largest |λ| accepted (default 10: large extrapolations are kept).
     pub max_lambda: f64,
-    /// Sets whose results span less than this (|det|^(1/n), result units) are degenerate
-    /// (default 1).
+    /// Sets whose results span less than this (|det|^(1/n), in the screen's units) are
+    /// degenerate (paper 1 result unit; ours 0.04 % of the region's width).
     pub degenerate_tol: f64,
     /// The screen.
     pub screen: ScreenConfig,
+    /// The local-linear candidate source (ours; `None` in the paper's configuration).
+    pub local_linear: Option<LocalLinearConfig>,
+    /// Goals drawn per iteration; GFI aims at the one whose best entry has the largest penalty
+    /// (ours: 3; the paper's single draw: 1).
+    pub goal_candidates: usize,
 }
 
 impl Default for GfiConfig {
+    /// Our best learner: the local-linear source with its null-space effort descent (4
+    /// candidates), 2 local modifications and 2 combinations, the hardest of 3 goals, a
+    /// scale-free screen with spreads 7 × the median sensitivities.
     fn default() -> Self {
+        Self {
+            local_candidates: 2,
+            combination_candidates: 2,
+            degenerate_tol: 0.0004,
+            screen: ScreenConfig::scale_free(),
+            local_linear: Some(LocalLinearConfig::default()),
+            goal_candidates: 3,
+            ..Self::paper()
+        }
+    }
+}
+
+impl GfiConfig {
+    /// The paper's algorithm with the spec's defaults: 5 local modifications, 5 combinations,
+    /// the screen in absolute units (τ = 10, σ0 = 1, τ_e = 10, σ0_e = 1), one goal per
+    /// iteration, no local-linear source.
+    pub fn paper() -> Self {
         Self {
             local_candidates: 5,
             local_sigma_fraction: 0.025,
@@ -103,7 +179,19 @@ impl Default for GfiConfig {
             max_lambda: 10.0,
             degenerate_tol: 1.0,
             screen: ScreenConfig::default(),
+            local_linear: None,
+            goal_candidates: 1,
         }
+    }
+
+    /// Candidates one iteration generates at most.
+    fn candidates_per_iteration(&self) -> Result<usize, GfiError> {
+        let ll = self.local_linear.as_ref().map_or(0, |l| l.trust_radii.as_slice().len());
+        limits::checked_sum(
+            "candidates per iteration",
+            &[self.local_candidates, self.combination_candidates, ll],
+            limits::MAX_CANDIDATES,
+        )
     }
 }
 
@@ -138,6 +226,13 @@ impl Default for MooreConfig {
 pub struct RfiConfig {
     /// The sampling box.
     pub sampling: ActionBounds,
+}
+
+impl RfiConfig {
+    /// Random fill-in over the whole action box of a plant.
+    pub fn from_bounds(bounds: &ActionBounds) -> Self {
+        Self { sampling: bounds.clone() }
+    }
 }
 
 /// Which learner.
@@ -220,6 +315,14 @@ impl LearnerConfig {
                 reason: "must be finite and >= 0",
             });
         }
+        let w = self.penalty.effort_weight;
+        if !(w.is_finite() && w > 0.0) {
+            return Err(GfiError::InvalidConfig {
+                name: "effort_weight",
+                value: w,
+                reason: "must be finite and > 0",
+            });
+        }
         let screen_ok = |s: &ScreenConfig| -> Result<(), GfiError> {
             for (name, v) in [
                 ("tol", s.tol),
@@ -277,17 +380,56 @@ impl LearnerConfig {
             Method::Gfi(g) => {
                 screen_ok(&g.screen)?;
                 sigma_ok(g.local_sigma_fraction)?;
-                let total = limits::checked_sum(
-                    "candidates per iteration",
-                    &[g.local_candidates, g.combination_candidates],
-                    limits::MAX_CANDIDATES,
-                )?;
+                let total = g.candidates_per_iteration()?;
                 if total == 0 {
                     return Err(GfiError::InvalidConfig {
                         name: "candidates",
                         value: 0.0,
                         reason: "need at least one",
                     });
+                }
+                if g.goal_candidates == 0 {
+                    return Err(GfiError::InvalidConfig {
+                        name: "goal_candidates",
+                        value: 0.0,
+                        reason: "must be >= 1",
+                    });
+                }
+                limits::at_most("goal candidates", g.goal_candidates, limits::MAX_CANDIDATES)?;
+                if let Some(ll) = &g.local_linear {
+                    if ll.neighbours == 0 {
+                        return Err(GfiError::InvalidConfig {
+                            name: "local-linear neighbours",
+                            value: 0.0,
+                            reason: "must be >= 1",
+                        });
+                    }
+                    limits::at_most(
+                        "local-linear neighbours",
+                        ll.neighbours,
+                        limits::MAX_COMBINATION_POOL,
+                    )?;
+                    limits::at_most(
+                        "local-linear effort iterations",
+                        ll.effort_iterations,
+                        limits::MAX_CANDIDATES,
+                    )?;
+                    if !(ll.ridge.is_finite() && ll.ridge > 0.0) {
+                        return Err(GfiError::InvalidConfig {
+                            name: "local-linear ridge",
+                            value: ll.ridge,
+                            reason: "must be finite and > 0",
+                        });
+                    }
+                    if let Some(&r) =
+                        ll.trust_radii.as_slice().iter().find(|r| !(r.is_finite() && **r > 0.0))
+                    {
+                        return Err(GfiError::InvalidConfig {
+                            name: "local-linear trust radius",
+                            value: r,
+                            reason: "must be finite and > 0",
+                        });
+                    }
                 }
                 limits::at_most(
                     "combination pool",
@@ -360,6 +502,9 @@ pub struct Learner<const N: usize, const M: usize> {
     pub(crate) iteration: u64,
     /// Running medians of |Δresult_k| / d (one per task dimension) and |Δeffort| / d.
     pub(crate) sensitivity: Vec<RunningMedian>,
+    /// Running median of the successful entries' efforts (the scale-free screen's effort
+    /// scale; derived from the entries, rebuilt on load).
+    pub(crate) effort_median: RunningMedian,
     // Scratch, reused across iterations.
     /// Candidates: action, origin, and a stored entry near it (`usize::MAX`: none known).
     candidates: Vec<([f64; M], Origin, usize)>,
@@ -372,6 +517,60 @@ pub struct Learner<const N: usize, const M: usize> {
     /// The nearest stored action of each candidate, found by the screen.
     candidate_nearest: Vec<Option<(usize, f64)>>,
     search_scratch: SearchScratch,
+    neighbours: Vec<(f64, u32)>,
+    local_points: Vec<([f64; M], [f64; N], f64)>,
+}
+
+/// The plant's predicted effort around an anchor, in scaled action steps δ (a = a₀ + h ⊙ δ
+/// with h the half-widths): the analytic gradient when the plant has one, else central finite
+/// differences.
+struct PlantEffort<'p, P, const N: usize, const M: usize> {
+    plant: &'p P,
+    a0: [f64; M],
+    half: [f64; M],
+}
+
+impl<P, const N: usize, const M: usize> PlantEffort<'_, P, N, M> {
+    fn action(&self, delta: &nalgebra::SVector<f64, M>) -> [f64; M] {
+        std::array::from_fn(|i| self.a0[i] + self.half[i] * delta[i])
+    }
+}
+
+impl<const N: usize, const M: usize, P: Plant<N, M>> EffortModel<M> for PlantEffort<'_, P, N, M> {
+    fn value(&mut self, delta: &nalgebra::SVector<f64, M>) -> Option<f64> {
+        self.plant.predicted_effort(&self.action(delta)).filter(|e| e.is_finite())
+    }
+    fn value_and_gradient(
+        &mut self,
+        delta: &nalgebra::SVector<f64, M>,
+    ) -> Option<(f64, nalgebra::SVector<f64, M>)> {
+        let a = self.action(delta);
+        let e = self.plant.predicted_effort(&a).filter(|e| e.is_finite())?;
+        if let Some(g) = self.plant.effort_gradient(&a) {
+            let g = nalgebra::SVector::<f64, M>::from_fn(|i, _| g[i] * self.half[i]);
+            return g.iter().all(|v| v.is_finite()).then_some((e, g));
+        }
+        // Central differences in scaled units (a power of two, so the step is exact).
+        let h = 1.0 / 65536.0;
+        let mut g = nalgebra::SVector::<f64, M>::zeros();
+        for i in 0..M {
+            let (mut up, mut down) = (*delta, *delta);
+            up[i] += h;
+            down[i] -= h;
+            g[i] = (self.value(&up)? - self.value(&down)?) / (2.0 * h);
+        }
+        Some((e, g))
+    }
+}
+
+/// The screen's parameters in the plant's units for this iteration.
+struct Effective {
+    tol: f64,
+    sigma0: f64,
+    goal_effort: f64,
+    effort_tol: f64,
+    effort_sigma0: f64,
+    degenerate_tol: f64,
 }
 
 impl<const N: usize, const M: usize> Learner<N, M> {
@@ -385,7 +584,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         });
         let rng = stream(config.seed, "learner", config.stream_index);
         let (goodness, action_index) = match &config.method {
-            Method::Gfi(_) => (true, true),
+            Method::Gfi(g) => (g.weighting.uses_goodness(), true),
             Method::Moore(_) => (false, true),
             Method::Rfi(_) => (false, false),
         };
@@ -396,6 +595,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             rng,
             iteration: 0,
             sensitivity: vec![RunningMedian::default(); N + 1],
+            effort_median: RunningMedian::default(),
             candidates: Vec::new(),
             pool: Vec::new(),
             weights: Vec::new(),
@@ -405,6 +605,8 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             sens_scratch: Vec::with_capacity(N + 1),
             candidate_nearest: Vec::new(),
             search_scratch: SearchScratch::default(),
+            neighbours: Vec::new(),
+            local_points: Vec::new(),
         })
     }
 
@@ -422,7 +624,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             limit: room as u128,
         };
         self.table.try_reserve(additional).map_err(|_| too_large())?;
-        for m in &mut self.sensitivity {
+        for m in self.sensitivity.iter_mut().chain([&mut self.effort_median]) {
             m.try_reserve(additional).map_err(|_| too_large())?;
         }
         self.search_scratch.try_reserve(4096).map_err(|_| too_large())?;
@@ -458,8 +660,38 @@ impl<const N: usize, const M: usize> Learner<N, M> {
 
     fn sensitivities_into(&self, out: &mut Vec<f64>) {
         let floor = self.screen().map(|s| s.sensitivity_floor).unwrap_or(1e-6);
+        let (rs, es) = self.scales();
         out.clear();
-        out.extend(self.sensitivity.iter().map(|m| m.median().unwrap_or(floor).max(floor)));
+        out.extend(self.sensitivity.iter().enumerate().map(|(k, m)| {
+            let f = floor * if k < N { rs } else { es };
+            m.median().unwrap_or(f).max(f)
+        }));
+    }
+
+    /// The result and effort scales of the screen's units: 1 and 1 for absolute units; the
+    /// region's largest width and the median stored effort for relative units (each 1 when it
+    /// is 0 or unknown).
+    fn scales(&self) -> (f64, f64) {
+        let relative = self.screen().is_some_and(|s| s.units == Units::Relative);
+        if !relative {
+            return (1.0, 1.0);
+        }
+        let r = &self.config.region;
+        let width = (0..N).map(|k| r.upper[k] - r.lower[k]).fold(0.0, f64::max);
+        let effort = self.effort_median.median().unwrap_or(0.0);
+        (if width > 0.0 { width } else { 1.0 }, if effort > 0.0 { effort } else { 1.0 })
+    }
+
+    fn effective(&self, screen: &ScreenConfig, degenerate_tol: f64) -> Effective {
+        let (rs, es) = self.scales();
+        Effective {
+            tol: screen.tol * rs,
+            sigma0: screen.sigma0 * rs,
+            goal_effort: screen.goal_effort * es,
+            effort_tol: screen.effort_tol * es,
+            effort_sigma0: screen.effort_sigma0 * es,
+            degenerate_tol: degenerate_tol * rs,
+        }
     }
 
     fn screen(&self) -> Option<&ScreenConfig> {
@@ -539,6 +771,9 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                 self.sensitivity[N].push((o.effort - self.table.entries()[j].effort).abs() / d);
             }
         }
+        if let Some(o) = &outcome {
+            self.effort_median.push(o.effort);
+        }
         let entry = Entry {
             action,
             result: outcome.map(|o| o.result),
@@ -572,6 +807,20 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         }
         for a in actions {
             self.execute(plant, *a, Origin::Seed, None, None, 0, None)?;
+        }
+        Ok(())
+    }
+
+    /// Seeds the table with `n` actions drawn uniformly over the bounds from the learner's own
+    /// random stream (the paper's "random choice is a worst case, but possible"), for a plant
+    /// without a teacher. They count as iterations and are stored as seeds.
+    pub fn seed_random<P: Plant<N, M>>(&mut self, plant: &mut P, n: usize) -> Result<(), GfiError> {
+        limits::at_most("random seeds", self.table.len().saturating_add(n), limits::MAX_ENTRIES)?;
+        for _ in 0..n {
+            let a: [f64; M] = std::array::from_fn(|i| {
+                uniform(&mut self.rng, self.bounds.lower()[i], self.bounds.upper()[i])
+            });
+            self.execute(plant, a, Origin::Seed, None, None, 0, None)?;
         }
         Ok(())
     }
@@ -624,6 +873,33 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         self.guided_step(plant, Some(goal))
     }
 
+    /// The goal of a guided iteration: one draw of the configured goal choice, or for GFI with
+    /// `goal_candidates` = k > 1 the hardest of k draws, the one whose best entry has the
+    /// largest penalty (ours).
+    fn choose_goal(&mut self) -> Result<[f64; N], GfiError> {
+        let k = match &self.config.method {
+            Method::Gfi(g) => g.goal_candidates.max(1),
+            _ => 1,
+        };
+        let (region, goal_choice) = (&self.config.region, &self.config.goal);
+        let mut chosen = goal_choice.choose(region, &self.table, &mut self.rng)?;
+        if k == 1 {
+            return Ok(chosen);
+        }
+        let penalty = self.config.penalty;
+        best_entries(&self.table, &chosen, &penalty, 1, &mut self.pool);
+        let mut hardest = self.pool.first().map_or(f64::INFINITY, |s| s.penalty);
+        for _ in 1..k {
+            let g = goal_choice.choose(region, &self.table, &mut self.rng)?;
+            best_entries(&self.table, &g, &penalty, 1, &mut self.pool);
+            let p = self.pool.first().map_or(f64::INFINITY, |s| s.penalty);
+            if p > hardest {
+                (chosen, hardest) = (g, p);
+            }
+        }
+        Ok(chosen)
+    }
+
     /// One GFI or Moore iteration towards `goal`, or towards the configured goal choice's.
     fn guided_step<P: Plant<N, M>>(
         &mut self,
@@ -635,14 +911,22 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         }
         let goal = match goal {
             Some(g) => g,
-            None => self.config.goal.choose(&self.config.region, &self.table, &mut self.rng)?,
+            None => self.choose_goal()?,
         };
         let penalty = self.config.penalty;
         let mut candidates = std::mem::take(&mut self.candidates);
         candidates.clear();
         let widths: [f64; M] =
             std::array::from_fn(|i| self.bounds.upper()[i] - self.bounds.lower()[i]);
+        // A copy of plain data (no heap): the configuration stays readable while `self` changes.
         let method = self.config.method.clone();
+        let screen = match &method {
+            Method::Gfi(g) => g.screen.clone(),
+            Method::Moore(c) => ScreenConfig { effort_dimension: false, ..c.screen.clone() },
+            Method::Rfi(_) => ScreenConfig::default(),
+        };
+        let degenerate_tol = if let Method::Gfi(g) = &method { g.degenerate_tol } else { 0.0 };
+        let eff = self.effective(&screen, degenerate_tol);
         match &method {
             Method::Gfi(g) => {
                 best_entries(
@@ -660,7 +944,10 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                     &widths,
                     &mut candidates,
                 );
-                self.combinations(g, &goal, &mut candidates);
+                self.combinations(g, &goal, eff.degenerate_tol, &mut candidates);
+                if let Some(ll) = &g.local_linear {
+                    self.local_linear(plant, ll, best, &goal, &mut candidates);
+                }
             }
             Method::Moore(c) => {
                 let (best, _) = self.table.nearest_result(&goal).ok_or(GfiError::EmptyTable)?;
@@ -680,11 +967,6 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             }
             Method::Rfi(_) => {}
         }
-        let screen = match &method {
-            Method::Gfi(g) => g.screen.clone(),
-            Method::Moore(c) => ScreenConfig { effort_dimension: false, ..c.screen.clone() },
-            Method::Rfi(_) => ScreenConfig::default(),
-        };
         let mut sens = std::mem::take(&mut self.sens_scratch);
         self.sensitivities_into(&mut sens);
         let mut best: Option<(usize, f64, f64)> = None; // (candidate, log p, predicted penalty)
@@ -694,7 +976,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         let mut scratch = std::mem::take(&mut self.search_scratch);
         for (ci, (a, _, hint)) in candidates.iter().enumerate() {
             let (log_p, pred_pen, pred_eff, nn) =
-                self.score(plant, a, *hint, &goal, &screen, &sens, &penalty, &mut scratch);
+                self.score(plant, a, *hint, &goal, &screen, &eff, &sens, &penalty, &mut scratch);
             nearest.push(nn);
             if fallback.is_none_or(|(_, e)| pred_eff < e) {
                 fallback = Some((ci, pred_eff));
@@ -730,6 +1012,65 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         self.execute(plant, action, origin, Some(goal), Some(log_p), count, Some(known))
     }
 
+    /// The local-linear candidates (see [`crate::local_linear`]): one per trust radius, from
+    /// the anchor `base` towards `goal` with the effort lowered in the model's null space.
+    fn local_linear<P: Plant<N, M>>(
+        &mut self,
+        plant: &P,
+        ll: &LocalLinearConfig,
+        base: usize,
+        goal: &[f64; N],
+        out: &mut Vec<([f64; M], Origin, usize)>,
+    ) {
+        let entries = self.table.entries();
+        let anchor = &entries[base];
+        let (Some(r0), a0) = (anchor.result, anchor.action) else { return };
+        let e0 = anchor.effort;
+        let mut nbrs = std::mem::take(&mut self.neighbours);
+        self.table.nearest_actions(&a0, ll.neighbours, base as u32, &mut nbrs);
+        let mut points = std::mem::take(&mut self.local_points);
+        points.clear();
+        for &(_, j) in &nbrs {
+            let e = &entries[j as usize];
+            if let Some(r) = e.result {
+                points.push((self.table.scaled(&e.action), r, e.effort));
+            }
+        }
+        let u0 = self.table.scaled(&a0);
+        let model = local_linear::fit::<N, M>(&u0, &r0, e0, &points, ll.ridge);
+        self.neighbours = nbrs;
+        self.local_points = points;
+        let Some(model) = model else { return };
+        let Some(step) = model.goal_step(goal) else { return };
+        let half = self.table.action_scale();
+        let to_action = |delta: &nalgebra::SVector<f64, M>| -> [f64; M] {
+            std::array::from_fn(|i| a0[i] + half[i] * delta[i])
+        };
+        let predicts = plant.predicted_effort(&a0).is_some();
+        for &fraction in ll.trust_radii.as_slice() {
+            // Half-widths are the scaled unit, so the bound width is 2.
+            let radius = 2.0 * fraction;
+            let len = step.norm();
+            let delta = if !(len.is_finite()) {
+                continue;
+            } else if len >= radius {
+                step * (radius / len)
+            } else if predicts {
+                let mut model_effort = PlantEffort::<P, N, M> { plant, a0, half };
+                local_linear::descend(&model, step, radius, ll.effort_iterations, &mut model_effort)
+            } else {
+                let mut linear = LinearEffort { e0, c: model.c };
+                local_linear::descend(&model, step, radius, ll.effort_iterations, &mut linear)
+            };
+            let mut a = to_action(&delta);
+            if a.iter().any(|v| !v.is_finite()) {
+                continue;
+            }
+            self.bounds.clip_checked(&mut a);
+            out.push((a, Origin::LocalLinear, base));
+        }
+    }
+
     fn local_modifications(
         &mut self,
         base: usize,
@@ -753,6 +1094,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         &mut self,
         g: &GfiConfig,
         goal: &[f64; N],
+        degenerate_tol: f64,
         out: &mut Vec<([f64; M], Origin, usize)>,
     ) {
         let pool_len = self.pool.len();
@@ -769,6 +1111,10 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                     CombinationWeighting::Goodness => {
                         let p = self.table.entries()[s.index].goodness + 0.05;
                         p * p
+                    }
+                    CombinationWeighting::RankAndGoodness => {
+                        let p = self.table.entries()[s.index].goodness + 0.05;
+                        p * p / ((1.0 + rank as f64) * (1.0 + rank as f64))
                     }
                 };
                 self.weights.push(w);
@@ -792,7 +1138,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             if affine_weights(
                 &self.member_results,
                 goal,
-                g.degenerate_tol,
+                degenerate_tol,
                 g.max_lambda,
                 &mut self.lambda,
             )
@@ -820,6 +1166,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         hint: usize,
         goal: &[f64; N],
         screen: &ScreenConfig,
+        eff: &Effective,
         sens: &[f64],
         penalty: &Penalty,
         scratch: &mut SearchScratch,
@@ -839,8 +1186,8 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         let mut log_p = 0.0;
         let mut err2 = 0.0;
         for k in 0..N {
-            let sigma = screen.sigma0 + screen.spread_scale * sens[k] * d;
-            log_p += log_p_within(goal[k], screen.tol, mu[k], sigma);
+            let sigma = eff.sigma0 + screen.spread_scale * sens[k] * d;
+            log_p += log_p_within(goal[k], eff.tol, mu[k], sigma);
             let dk = mu[k] - goal[k];
             err2 += dk * dk;
         }
@@ -850,8 +1197,8 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             e.effort
         };
         if screen.effort_dimension {
-            let sigma = screen.effort_sigma0 + screen.spread_scale * sens[N] * d;
-            log_p += log_p_within(screen.goal_effort, screen.effort_tol, mu_e, sigma);
+            let sigma = eff.effort_sigma0 + screen.spread_scale * sens[N] * d;
+            log_p += log_p_within(eff.goal_effort, eff.effort_tol, mu_e, sigma);
         }
         (log_p, penalty.of(mu_e, err2.sqrt()), mu_e, nearest)
     }

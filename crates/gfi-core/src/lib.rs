@@ -49,6 +49,7 @@ mod goal;
 pub mod index;
 mod learner;
 pub mod limits;
+pub mod local_linear;
 mod persist;
 mod plant;
 pub mod query;
@@ -60,8 +61,9 @@ pub use error::GfiError;
 pub use goal::{GoalChoice, Region};
 pub use learner::{
     CombinationWeighting, GfiConfig, Learner, LearnerConfig, Method, MooreConfig, RfiConfig,
-    ScreenConfig, StepReport,
+    ScreenConfig, StepReport, Units,
 };
+pub use local_linear::{LocalLinearConfig, TrustRadii};
 pub use persist::{FORMAT_VERSION, MAGIC, StateHeader, peek_header};
 pub use plant::{ActionBounds, Outcome, Plant, PlantFailure};
 pub use query::{Penalty, Performance};

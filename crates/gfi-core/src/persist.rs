@@ -30,8 +30,10 @@ use crate::table::{Entry, Origin};
 /// Magic bytes at the start of a saved learner.
 pub const MAGIC: [u8; 8] = *b"GFILRNR\0";
 /// The format version this build writes and reads. 2: the screen configuration gained
-/// `action_search` (version 1 files are refused with `UnsupportedVersion`).
-pub const FORMAT_VERSION: u32 = 2;
+/// `action_search`; 3: the penalty's effort weight, the screen's units, GFI's local-linear
+/// source and goal candidates, the frontier goal choice and the `LocalLinear` origin. Older
+/// files are refused with `UnsupportedVersion`.
+pub const FORMAT_VERSION: u32 = 3;
 const HEADER: usize = 8 + 4 + 8;
 
 #[derive(Serialize, Deserialize)]
@@ -171,6 +173,9 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                 origin: rec.origin,
             };
             check_entry(i, &entry, &learner)?;
+            if entry.result.is_some() {
+                learner.effort_median.push(entry.effort);
+            }
             learner.table.push(entry);
         }
         learner.iteration = snap.iteration;

@@ -149,4 +149,12 @@ pub trait Plant<const N: usize, const M: usize> {
     fn predicted_effort(&self, _action: &[f64; M]) -> Option<f64> {
         None
     }
+    /// The gradient of the predicted effort with respect to the action, if known in closed
+    /// form (the rigid throwers' effort is a quadratic of the action). Used by the
+    /// local-linear candidate source's effort descent; without it, central finite differences
+    /// of [`Plant::predicted_effort`] are used, and without that, a linear fit of the stored
+    /// efforts.
+    fn effort_gradient(&self, _action: &[f64; M]) -> Option<[f64; M]> {
+        None
+    }
 }

@@ -9,25 +9,31 @@ use crate::error::GfiError;
 use crate::goal::Region;
 use crate::table::Table;
 
-/// The penalty of an entry for a goal: effort + `error_weight` · ‖result − goal‖ (paper: "the
-/// accuracy of the throw and the control effort"; the weight, 1 per result unit, is ours).
+/// The penalty of an entry for a goal: `effort_weight` · effort + `error_weight` · ‖result −
+/// goal‖ (paper: "the accuracy of the throw and the control effort"; the weights, 1 and 1 per
+/// result unit, are ours). Both weights carry units, so a plant wired in other units keeps the
+/// same learner by adjusting them: with results scaled by r and efforts by e, weights
+/// (effort_weight, error_weight · e / r) give the same decisions (tested exactly for powers of
+/// two).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Penalty {
     /// Weight of the Euclidean result error.
     pub error_weight: f64,
+    /// Weight of the effort (> 0).
+    pub effort_weight: f64,
 }
 
 impl Default for Penalty {
     fn default() -> Self {
-        Self { error_weight: 1.0 }
+        Self { error_weight: 1.0, effort_weight: 1.0 }
     }
 }
 
 impl Penalty {
-    /// effort + w · error.
+    /// `effort_weight` · effort + `error_weight` · error.
     #[inline]
     pub fn of(&self, effort: f64, error: f64) -> f64 {
-        effort + self.error_weight * error
+        self.effort_weight * effort + self.error_weight * error
     }
 }
 
@@ -65,7 +71,7 @@ pub fn best_entries<const N: usize, const M: usize>(
     size: usize,
     out: &mut Vec<Scored>,
 ) {
-    table.least_penalty(goal, penalty.error_weight, size, out);
+    table.least_penalty(goal, penalty.effort_weight, penalty.error_weight, size, out);
 }
 
 /// The entry with the lowest penalty for `goal` ("the table entry whose penalty function is
@@ -245,4 +251,159 @@ pub fn grid<const N: usize>(
         out.push(g);
     }
     Ok(out)
+}
+
+/// An operation-mode answer by bracketing: the convex combination of the best entry for the
+/// goal with entries on the other side of it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bracket<const M: usize> {
+    /// The action to execute.
+    pub action: [f64; M],
+    /// Whether a bracket was found (`false`: the best entry's action alone).
+    pub bracketed: bool,
+}
+
+/// Operation-mode lookup by bracketing (ours). In 1-d: the best entry for the goal combined
+/// convexly with the lowest-penalty entry whose result lies on the other side of the goal
+/// (weights from the two results, so that the combination's linear prediction is the goal).
+/// In 2-d: the best entry and the pair of others, among the `pool` lowest-penalty entries,
+/// whose results form a triangle containing the goal with the least penalty sum (barycentric
+/// weights). Without a bracket among the pool (the goal outside the table's reach, say), or for
+/// N > 2, the best entry's action. Unlike [`interpolated_action`] it never extrapolates.
+pub fn bracketed_action<const N: usize, const M: usize>(
+    table: &Table<N, M>,
+    goal: &[f64; N],
+    penalty: &Penalty,
+    pool: usize,
+    bounds: &crate::plant::ActionBounds,
+) -> Result<Bracket<M>, GfiError> {
+    check_goal(goal)?;
+    bounds.check_dim(M, "action bounds")?;
+    crate::limits::at_most("bracketing pool", pool, crate::limits::MAX_COMBINATION_POOL)?;
+    let mut best = Vec::new();
+    best_entries(table, goal, penalty, pool.max(1), &mut best);
+    let entries = table.entries();
+    let first = best.first().ok_or(GfiError::EmptyTable)?;
+    let e1 = &entries[first.index];
+    let alone = Bracket { action: e1.action, bracketed: false };
+    let Some(r1) = e1.result else { return Ok(alone) };
+    let combine = |members: &[usize], lambda: &[f64]| {
+        let mut a = [0.0; M];
+        for (l, &i) in lambda.iter().zip(members) {
+            for c in 0..M {
+                a[c] += l * entries[i].action[c];
+            }
+        }
+        bounds.clip_checked(&mut a);
+        Bracket { action: a, bracketed: true }
+    };
+    match N {
+        1 => {
+            let d1 = r1[0] - goal[0];
+            if d1 == 0.0 {
+                return Ok(alone);
+            }
+            for s in &best[1..] {
+                let Some(r) = entries[s.index].result else { continue };
+                let d = r[0] - goal[0];
+                if d != 0.0 && (d < 0.0) != (d1 < 0.0) {
+                    let l = d1 / (d1 - d);
+                    return Ok(combine(&[first.index, s.index], &[1.0 - l, l]));
+                }
+            }
+            Ok(alone)
+        }
+        2 => {
+            let mut found: Option<(f64, [usize; 3], [f64; 3])> = None;
+            let mut lambda = [0.0; 3];
+            for (j, sj) in best.iter().enumerate().skip(1) {
+                let Some(rj) = entries[sj.index].result else { continue };
+                for sk in &best[j + 1..] {
+                    let Some(rk) = entries[sk.index].result else { continue };
+                    let sum = sj.penalty + sk.penalty;
+                    if found.as_ref().is_some_and(|f| f.0 <= sum) {
+                        continue;
+                    }
+                    let results = [r1, rj, rk];
+                    if affine_weights(&results, goal, 0.0, 1.0, &mut lambda).is_some()
+                        && lambda.iter().all(|&l| l >= 0.0)
+                    {
+                        found = Some((
+                            sum,
+                            [first.index, sj.index, sk.index],
+                            [lambda[0], lambda[1], lambda[2]],
+                        ));
+                    }
+                }
+            }
+            Ok(match found {
+                Some((_, members, l)) => combine(&members, &l),
+                None => alone,
+            })
+        }
+        _ => Ok(alone),
+    }
+}
+
+/// Performance when the operation-mode answers are executed on the plant: each goal's
+/// bracketed action ([`bracketed_action`]) is run and scored by its actual effort and landing
+/// error. A failed execution scores as the best entry (it is counted in `failures`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ExecutedPerformance {
+    /// The performance (mean penalty, error and effort over the grid).
+    pub performance: Performance,
+    /// Goals answered by a bracket (the rest by the best entry alone).
+    pub bracketed: usize,
+    /// Executions that failed.
+    pub failures: usize,
+}
+
+/// [`ExecutedPerformance`] of `table` over `grid` with bracketing lookup from `pool` entries.
+pub fn bracketed_performance<const N: usize, const M: usize, P: crate::plant::Plant<N, M>>(
+    table: &Table<N, M>,
+    grid: &[[f64; N]],
+    penalty: &Penalty,
+    pool: usize,
+    plant: &mut P,
+) -> Result<ExecutedPerformance, GfiError> {
+    if grid.is_empty() {
+        return Err(GfiError::InvalidConfig {
+            name: "grid size",
+            value: 0.0,
+            reason: "must be >= 1",
+        });
+    }
+    let bounds = plant.bounds();
+    let (mut p, mut e, mut f) = (0.0, 0.0, 0.0);
+    let (mut bracketed, mut failures) = (0, 0);
+    let mut one = Vec::with_capacity(1);
+    for g in grid {
+        let b = bracketed_action(table, g, penalty, pool, &bounds)?;
+        let outcome = if b.bracketed { plant.execute(&b.action).ok() } else { None };
+        let scored =
+            outcome.filter(|o| o.effort.is_finite() && o.result.iter().all(|v| v.is_finite()));
+        match scored {
+            Some(o) => {
+                bracketed += 1;
+                let err = crate::table::dist(&o.result, g);
+                p += penalty.of(o.effort, err);
+                e += err;
+                f += o.effort;
+            }
+            None => {
+                failures += usize::from(b.bracketed);
+                best_entries(table, g, penalty, 1, &mut one);
+                let s = one.first().ok_or(GfiError::EmptyTable)?;
+                p += s.penalty;
+                e += s.error;
+                f += table.entries()[s.index].effort;
+            }
+        }
+    }
+    let n = grid.len() as f64;
+    Ok(ExecutedPerformance {
+        performance: Performance { penalty: p / n, error: e / n, effort: f / n },
+        bracketed,
+        failures,
+    })
 }

@@ -70,6 +70,9 @@ impl RunningMedian {
         if !(v.is_finite() && v >= 0.0) {
             return;
         }
+        // −0.0 + 0.0 = +0.0: the heaps order bit patterns, in which −0.0 sorts above every
+        // positive number.
+        let v = v + 0.0;
         self.values.push(v);
         self.insert(v);
     }

@@ -52,6 +52,9 @@ pub enum Origin {
     Uniform,
     /// A random fill-in draw (RFI).
     Random,
+    /// A step of the local-linear model around the best entry (ours; see
+    /// [`crate::local_linear`]).
+    LocalLinear,
 }
 
 /// One executed trial.
@@ -92,6 +95,8 @@ pub struct Table<const N: usize, const M: usize> {
     min_effort: f64,
     /// Largest value of each result component among in-range entries (−∞ if none).
     reach: [f64; N],
+    /// Largest value of each result component among all successful entries (−∞ if none).
+    extent: [f64; N],
     /// Scratch lists, reused so that updates do not allocate once warm.
     scratch_affected: Vec<u32>,
     scratch_neighbours: Vec<(f64, u32)>,
@@ -119,6 +124,7 @@ impl<const N: usize, const M: usize> Table<N, M> {
             successes: 0,
             min_effort: f64::INFINITY,
             reach: [f64::NEG_INFINITY; N],
+            extent: [f64::NEG_INFINITY; N],
             scratch_affected: Vec::new(),
             scratch_neighbours: Vec::new(),
         }
@@ -154,9 +160,37 @@ impl<const N: usize, const M: usize> Table<N, M> {
         self.reach[axis]
     }
 
+    /// The largest value of result component `axis` among all successful entries, in the
+    /// desired region or not (−∞ if none): how far the plant has been seen to go.
+    pub fn extent(&self, axis: usize) -> f64 {
+        self.extent[axis]
+    }
+
     /// The goodness neighbourhood size K.
     pub fn k(&self) -> usize {
         self.k
+    }
+
+    /// The per-component action scale (the bounds' half-widths).
+    pub(crate) fn action_scale(&self) -> [f64; M] {
+        self.action_scale
+    }
+
+    /// The `k` successful entries nearest to `a` in scaled action space other than entry
+    /// `skip`, as (scaled distance, entry), ordered by (distance, entry), into `out`. Empty
+    /// when actions are not indexed (random fill-in).
+    pub(crate) fn nearest_actions(
+        &self,
+        a: &[f64; M],
+        k: usize,
+        skip: u32,
+        out: &mut Vec<(f64, u32)>,
+    ) {
+        if !self.index_actions {
+            out.clear();
+            return;
+        }
+        self.action_index.k_nearest(&self.scaled(a), k, skip, out);
     }
 
     pub(crate) fn scaled(&self, a: &[f64; M]) -> [f64; M] {
@@ -225,6 +259,9 @@ impl<const N: usize, const M: usize> Table<N, M> {
         };
         self.successes += 1;
         self.min_effort = self.min_effort.min(effort);
+        for k in 0..N {
+            self.extent[k] = self.extent[k].max(r[k]);
+        }
         if self.entries[idx].in_range {
             for k in 0..N {
                 self.reach[k] = self.reach[k].max(r[k]);
@@ -310,16 +347,18 @@ impl<const N: usize, const M: usize> Table<N, M> {
             .map(|(j, d)| (j as usize, d))
     }
 
-    /// The `size` successful entries with the least effort + `weight` · ‖result − goal‖, as
-    /// (that penalty, index, distance), ordered by (penalty, index), into `out`.
+    /// The `size` successful entries with the least `effort_weight` · effort + `weight` ·
+    /// ‖result − goal‖, as (that penalty, index, distance), ordered by (penalty, index), into
+    /// `out`.
     pub(crate) fn least_penalty<R: crate::index::Ranked>(
         &self,
         goal: &[f64; N],
+        effort_weight: f64,
         weight: f64,
         size: usize,
         out: &mut Vec<R>,
     ) {
-        self.result_index.least_a_plus_distance(goal, weight, size, out);
+        self.result_index.least_a_plus_distance(goal, effort_weight, weight, size, out);
     }
 }
 

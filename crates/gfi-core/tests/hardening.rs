@@ -44,24 +44,24 @@ fn candidate_counts_near_the_top_of_usize_are_refused_not_wrapped() {
         let g = GfiConfig {
             local_candidates: local,
             combination_candidates: comb,
-            ..GfiConfig::default()
+            ..GfiConfig::paper()
         };
         let e = Learner::<1, 3>::new(gfi(g), bounds(3)).unwrap_err();
         assert!(matches!(e, GfiError::TooLarge { what: "candidates per iteration", .. }), "{e:?}");
     }
     // 10^11 candidates is refused, not attempted.
-    let g = GfiConfig { local_candidates: 100_000_000_000, ..GfiConfig::default() };
+    let g = GfiConfig { local_candidates: 100_000_000_000, ..GfiConfig::paper() };
     assert!(matches!(
         Learner::<1, 3>::new(gfi(g), bounds(3)),
         Err(GfiError::TooLarge { requested: 100_000_000_005, .. })
     ));
     // The documented bound itself is accepted.
-    let g = GfiConfig { local_candidates: limits::MAX_CANDIDATES - 5, ..GfiConfig::default() };
+    let g = GfiConfig { local_candidates: limits::MAX_CANDIDATES - 5, ..GfiConfig::paper() };
     assert!(Learner::<1, 3>::new(gfi(g), bounds(3)).is_ok());
     let m = MooreConfig { uniform_candidates: usize::MAX, ..MooreConfig::default() };
     let cfg = LearnerConfig::new(Method::Moore(m), Region::new(vec![0.0], vec![1.0]), 1);
     assert!(matches!(Learner::<1, 3>::new(cfg, bounds(3)), Err(GfiError::TooLarge { .. })));
-    let g = GfiConfig { combination_pool: usize::MAX, ..GfiConfig::default() };
+    let g = GfiConfig { combination_pool: usize::MAX, ..GfiConfig::paper() };
     assert!(matches!(Learner::<1, 3>::new(gfi(g), bounds(3)), Err(GfiError::TooLarge { .. })));
     let mut c = gfi(GfiConfig::default());
     c.goodness_k = usize::MAX;
@@ -74,7 +74,7 @@ fn candidate_counts_near_the_top_of_usize_are_refused_not_wrapped() {
             action_search: ActionSearch::Budgeted { leaves: usize::MAX },
             ..ScreenConfig::default()
         },
-        ..GfiConfig::default()
+        ..GfiConfig::paper()
     };
     assert!(matches!(Learner::<1, 3>::new(gfi(g), bounds(3)), Err(GfiError::TooLarge { .. })));
 }

@@ -46,10 +46,15 @@ proptest! {
 
     #[test]
     fn goodness_is_in_unit_interval_and_matches_recomputation(
-        seed in 0u64..1000, k in 1usize..8, iters in 5u64..120, goodness_weighting in any::<bool>()
+        seed in 0u64..1000, k in 1usize..8, iters in 5u64..120, rank_too in any::<bool>()
     ) {
-        let mut g = GfiConfig::default();
-        if goodness_weighting { g.weighting = CombinationWeighting::Goodness; }
+        // Goodness is kept only by the weightings that read it.
+        let mut g = GfiConfig::paper();
+        g.weighting = if rank_too {
+            CombinationWeighting::RankAndGoodness
+        } else {
+            CombinationWeighting::Goodness
+        };
         let mut cfg = LearnerConfig::new(Method::Gfi(g), Region::new(vec![-1.0], vec![3.0]), seed);
         cfg.goodness_k = k;
         let mut l = Learner::<1, 4>::new(cfg, Cubic.bounds()).unwrap();
@@ -65,8 +70,9 @@ proptest! {
     #[test]
     fn goodness_incremental_update_is_exact_in_2d(seed in 0u64..1000, k in 1usize..7) {
         let plant = Linear::<2, 6>::new(1.0, 3.0);
+        let g = GfiConfig { weighting: CombinationWeighting::Goodness, ..GfiConfig::paper() };
         let mut cfg = LearnerConfig::new(
-            Method::Gfi(GfiConfig::default()),
+            Method::Gfi(g),
             Region::new(vec![0.0, 0.0], vec![5.0, 5.0]),
             seed,
         );
@@ -110,7 +116,7 @@ proptest! {
 
     #[test]
     fn every_executed_action_respects_the_bounds(seed in 0u64..1000, moore in any::<bool>()) {
-        let method = if moore { Method::Moore(MooreConfig::default()) } else { Method::Gfi(GfiConfig::default()) };
+        let method = if moore { Method::Moore(MooreConfig::default()) } else { Method::Gfi(GfiConfig::paper()) };
         let mut l = learner(method, seed);
         l.seed(&mut Cubic, &SEEDS).unwrap();
         l.run(&mut Cubic, 60).unwrap();
@@ -201,7 +207,7 @@ fn running_median_is_the_median() {
 #[test]
 fn same_seed_same_bits_different_seed_different_run() {
     let run = |seed| {
-        let mut l = learner(Method::Gfi(GfiConfig::default()), seed);
+        let mut l = learner(Method::Gfi(GfiConfig::paper()), seed);
         l.seed(&mut Cubic, &SEEDS).unwrap();
         l.run(&mut Cubic, 80).unwrap();
         l.to_bytes().unwrap()
@@ -227,7 +233,7 @@ fn failures_are_stored_and_flagged() {
 
 #[test]
 fn empty_tables_and_bad_input_give_typed_errors() {
-    let mut l = learner(Method::Gfi(GfiConfig::default()), 1);
+    let mut l = learner(Method::Gfi(GfiConfig::paper()), 1);
     assert_eq!(l.step(&mut Cubic).unwrap_err(), GfiError::EmptyTable);
     assert_eq!(
         query::best_entry(l.table(), &[1.0], &Penalty::default()).unwrap_err(),
@@ -281,13 +287,13 @@ fn empty_tables_and_bad_input_give_typed_errors() {
         )
     };
     assert!(
-        bad(Method::Gfi(GfiConfig { local_sigma_fraction: 0.0, ..GfiConfig::default() })).is_err()
+        bad(Method::Gfi(GfiConfig { local_sigma_fraction: 0.0, ..GfiConfig::paper() })).is_err()
     );
     assert!(
         bad(Method::Gfi(GfiConfig {
             local_candidates: 0,
             combination_candidates: 0,
-            ..GfiConfig::default()
+            ..GfiConfig::paper()
         }))
         .is_err()
     );
@@ -296,7 +302,7 @@ fn empty_tables_and_bad_input_give_typed_errors() {
             .is_err()
     );
     let mut cfg = LearnerConfig::new(
-        Method::Gfi(GfiConfig::default()),
+        Method::Gfi(GfiConfig::paper()),
         Region::new(vec![0.0, 0.0], vec![1.0, 1.0]),
         0,
     );

@@ -58,7 +58,7 @@ fn one_dimensional_task_approaches_the_minimum_norm_optimum() {
             a
         })
         .collect();
-    let gfi = Method::Gfi(GfiConfig::default());
+    let gfi = Method::Gfi(GfiConfig::paper());
     let rfi = Method::Rfi(RfiConfig { sampling: plant.bounds() });
     let moore = Method::Moore(MooreConfig::default());
     let at = |m: &Method, tries: u64, seeds_n: u64| -> Vec<f64> {
@@ -101,7 +101,7 @@ fn two_dimensional_task_beats_random_fill_in() {
             a
         })
         .collect();
-    let gfi = Method::Gfi(GfiConfig::default());
+    let gfi = Method::Gfi(GfiConfig::paper());
     let rfi = Method::Rfi(RfiConfig { sampling: plant.bounds() });
     let g: Vec<f64> = (0..3).map(|s| run(&plant, &gfi, &region, &seeds, s, 300, &grid)).collect();
     let r: Vec<f64> = (0..3).map(|s| run(&plant, &rfi, &region, &seeds, s, 300, &grid)).collect();
@@ -116,7 +116,7 @@ fn two_dimensional_task_beats_random_fill_in() {
 fn range_expansion_learns_short_goals_first() {
     let plant = Linear::<1, 12>::new(100.0, 6.0);
     let region = Region::new(vec![0.0], vec![2500.0]);
-    let mut cfg = LearnerConfig::new(Method::Gfi(GfiConfig::default()), region.clone(), 3);
+    let mut cfg = LearnerConfig::new(Method::Gfi(GfiConfig::paper()), region.clone(), 3);
     cfg.goal = GoalChoice::RangeExpansion { axis: 0, step_fraction: 0.05 };
     let mut p = plant.clone();
     let mut l = Learner::<1, 12>::new(cfg, p.bounds()).unwrap();
@@ -163,7 +163,7 @@ fn a_user_supplied_goal_rule_drives_the_learner() {
     let penalty = Penalty::default();
     let drive = |stream: u64| {
         let mut p = plant.clone();
-        let mut cfg = LearnerConfig::new(Method::Gfi(GfiConfig::default()), region.clone(), 7);
+        let mut cfg = LearnerConfig::new(Method::Gfi(GfiConfig::paper()), region.clone(), 7);
         cfg.stream_index = stream;
         let mut l = Learner::<1, 12>::new(cfg, p.bounds()).unwrap();
         l.seed(&mut p, &[seed]).unwrap();
@@ -191,7 +191,7 @@ fn a_user_supplied_goal_rule_drives_the_learner() {
 
     // Typed errors: a NaN goal, random fill-in (which has no goal), an empty table.
     let mut p = plant.clone();
-    let cfg = LearnerConfig::new(Method::Gfi(GfiConfig::default()), region.clone(), 1);
+    let cfg = LearnerConfig::new(Method::Gfi(GfiConfig::paper()), region.clone(), 1);
     let mut l = Learner::<1, 12>::new(cfg, p.bounds()).unwrap();
     assert!(matches!(l.step_towards(&mut p, [10.0]), Err(gfi_core::GfiError::EmptyTable)));
     l.seed(&mut p, &[seed]).unwrap();

@@ -25,7 +25,7 @@ fn fresh(method: Method) -> (Learner<1, 12>, Linear<1, 12>) {
 #[test]
 fn killed_and_resumed_runs_continue_bit_identically() {
     for method in [
-        Method::Gfi(GfiConfig::default()),
+        Method::Gfi(GfiConfig::paper()),
         Method::Moore(MooreConfig::default()),
         Method::Rfi(RfiConfig { sampling: Linear::<1, 12>::new(100.0, 6.0).bounds() }),
     ] {
@@ -58,7 +58,7 @@ fn killed_and_resumed_runs_continue_bit_identically() {
 
 #[test]
 fn damaged_bytes_are_rejected_with_typed_errors() {
-    let (mut l, mut p) = fresh(Method::Gfi(GfiConfig::default()));
+    let (mut l, mut p) = fresh(Method::Gfi(GfiConfig::paper()));
     l.run(&mut p, 30).unwrap();
     let good = l.to_bytes().unwrap();
     assert_eq!(&good[..8], &MAGIC);
@@ -115,7 +115,7 @@ fn damaged_bytes_are_rejected_with_typed_errors() {
 /// still continues bit for bit.
 #[test]
 fn resumed_runs_continue_bit_identically_with_the_budgeted_search() {
-    let (mut a, mut pa) = fresh(Method::Gfi(GfiConfig::default()));
+    let (mut a, mut pa) = fresh(Method::Gfi(GfiConfig::paper()));
     a.run(&mut pa, 1299).unwrap();
     let checkpoint = a.to_bytes().unwrap();
     a.run(&mut pa, 150).unwrap();

@@ -108,15 +108,22 @@ pub fn remove_stale_temporaries(dir: &Path) -> Result<Vec<PathBuf>, ExperimentEr
 }
 
 /// Makes `dir` ready for outputs before any work is done: creates it (and its parents),
-/// removes stale temporary files, and proves it writable by writing and removing a probe file
-/// atomically (so a read-only or full directory fails now, not after the run). Returns the
-/// stale files removed.
+/// removes stale temporary files, and proves it writable by writing, syncing and removing a
+/// probe file (so a read-only or full directory fails now, not after the run). The probe is
+/// named like this process's temporary files, so that concurrent commands in one directory do
+/// not collide and a killed one's probe is cleaned as stale. Returns the stale files removed.
 pub fn prepare_output_dir(dir: &Path) -> Result<Vec<PathBuf>, ExperimentError> {
     fs::create_dir_all(dir).map_err(io("create directory", dir))?;
     let removed = remove_stale_temporaries(dir)?;
-    let probe = dir.join(".gfi-write-probe");
-    write_atomic(&probe, b"probe")?;
-    fs::remove_file(&probe).map_err(io("remove", &probe))?;
+    let probe = temporary_sibling(&dir.join("gfi-write-probe"));
+    let written = (|| {
+        let mut f = File::create(&probe).map_err(io("create", &probe))?;
+        f.write_all(b"probe").map_err(io("write", &probe))?;
+        f.sync_all().map_err(io("fsync", &probe))
+    })();
+    let removed_probe = fs::remove_file(&probe).map_err(io("remove", &probe));
+    written?;
+    removed_probe?;
     Ok(removed)
 }
 

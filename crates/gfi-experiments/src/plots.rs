@@ -18,7 +18,7 @@ use plotters::prelude::*;
 
 use crate::error::ExperimentError;
 use crate::persist::write_atomic;
-use crate::table2::{Cell, Row, Run, Table2};
+use crate::table2::{Cell, Learners, Row, Run, Table2};
 
 const FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 /// Figure size in pixels.
@@ -444,15 +444,10 @@ pub fn slug(task: &str) -> String {
 }
 
 fn learning_curves(row: &Row) -> Chart {
-    let methods: [(&str, &[Run]); 4] = [
-        ("GFI", &row.runs_gfi),
-        ("GFI + ARE", &row.runs_gfi_are),
-        ("RFI", &row.runs_rfi),
-        ("Moore", &row.runs_moore),
-    ];
     let (mut bands, mut series) = (Vec::new(), Vec::new());
     let mut x_end = 200.0f64;
-    for (i, (name, runs)) in methods.iter().enumerate() {
+    for (i, l) in Learners::ALL.iter().enumerate() {
+        let (name, runs) = (l.label(), row.runs_of(*l));
         let summary = curve_summary(runs);
         let style = Style::nth(i);
         x_end = summary.last().map_or(x_end, |(n, _)| x_end.max(*n as f64));
@@ -485,15 +480,16 @@ fn learning_curves(row: &Row) -> Chart {
 }
 
 fn effort_curve(row: &Row) -> Option<Chart> {
-    let first = row.runs_gfi.first()?;
+    let paper = row.runs_of(Learners::GfiPaper).first()?;
+    let ours = row.runs_of(Learners::GfiOurs).first()?;
     if row.opt_curve.first()?.0.len() != 1 {
         return None;
     }
     Some(Chart {
         title: format!(
-            "{}: effort against distance (GFI run 0 after {} tries)",
+            "{}: effort against distance (run 0 after {} tries)",
             row.task,
-            first.curve.last()?.0
+            ours.curve.last()?.0
         ),
         x_label: "goal distance (mm)".into(),
         y_label: "effort ((rad/s²)²)".into(),
@@ -507,9 +503,15 @@ fn effort_curve(row: &Row) -> Option<Chart> {
                 kind: Kind::Line,
             },
             Series {
-                name: "learned (best entry per goal)".into(),
-                points: first.answers.iter().map(|a| (a.goal[0], a.effort)).collect(),
+                name: "GFI paper (best entry)".into(),
+                points: paper.answers.iter().map(|a| (a.goal[0], a.effort)).collect(),
                 style: Style { color: COLORS[0], dashed: false, marker: Marker::Circle },
+                kind: Kind::Points,
+            },
+            Series {
+                name: "GFI ours (best entry)".into(),
+                points: ours.answers.iter().map(|a| (a.goal[0], a.effort)).collect(),
+                style: Style { color: COLORS[1], dashed: false, marker: Marker::Triangle },
                 kind: Kind::Points,
             },
         ],
@@ -517,7 +519,7 @@ fn effort_curve(row: &Row) -> Option<Chart> {
 }
 
 fn profiles(row: &Row) -> Option<Chart> {
-    let first = row.runs_gfi.first()?;
+    let first = row.runs_of(Learners::GfiOurs).first()?;
     if first.profiles.is_empty() || first.profiles[0].1.len() != 12 {
         return None;
     }
@@ -539,7 +541,7 @@ fn profiles(row: &Row) -> Option<Chart> {
         }
     }
     Some(Chart {
-        title: format!("{}: learned joint-velocity setpoints (GFI run 0)", row.task),
+        title: format!("{}: learned joint-velocity setpoints (GFI ours, run 0)", row.task),
         x_label: "time (steps of 200 ms)".into(),
         y_label: "joint velocity setpoint (rad/s)".into(),
         x_axis: XAxis::Integer,

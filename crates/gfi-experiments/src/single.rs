@@ -19,7 +19,7 @@ use thrower_rigid::{RigidConfig, Thrower1d, Thrower2d};
 
 use crate::error::ExperimentError;
 use crate::persist::{prepare_output_dir, read_state, save_learner};
-use crate::table2::{Table2Config, gfi_config, ramps, rfi_box};
+use crate::table2::{Table2Config, ramps, rfi_box, seeds_2d};
 
 /// The paper's four tasks.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -59,10 +59,12 @@ impl Task {
 /// Which learner.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum LearnerKind {
-    /// GFI with uniform goals.
+    /// Our GFI ([`gfi_core::GfiConfig::default`]).
     Gfi,
-    /// GFI with Automatic Range Expansion.
-    GfiAre,
+    /// GFI as the paper describes it, uniform goals.
+    GfiPaper,
+    /// GFI as the paper describes it, with its Automatic Range Expansion.
+    GfiPaperAre,
     /// Random fill-in.
     Rfi,
     /// Moore's learner.
@@ -70,11 +72,12 @@ pub enum LearnerKind {
 }
 
 impl LearnerKind {
-    /// Parses "gfi", "gfi-are", "rfi" or "moore".
+    /// Parses "gfi", "gfi-paper", "gfi-paper-are", "rfi" or "moore".
     pub fn parse(s: &str) -> Option<Self> {
         match s {
             "gfi" => Some(LearnerKind::Gfi),
-            "gfi-are" => Some(LearnerKind::GfiAre),
+            "gfi-paper" => Some(LearnerKind::GfiPaper),
+            "gfi-paper-are" => Some(LearnerKind::GfiPaperAre),
             "rfi" => Some(LearnerKind::Rfi),
             "moore" => Some(LearnerKind::Moore),
             _ => None,
@@ -129,13 +132,14 @@ fn config_for<const A: usize>(
         Region::new(vec![0.0], vec![task.range()])
     };
     let method = match kind {
-        LearnerKind::Gfi | LearnerKind::GfiAre => Method::Gfi(gfi_config(t2)),
+        LearnerKind::Gfi => Method::Gfi(t2.gfi_ours.clone()),
+        LearnerKind::GfiPaper | LearnerKind::GfiPaperAre => Method::Gfi(t2.gfi_paper.clone()),
         LearnerKind::Rfi => Method::Rfi(gfi_core::RfiConfig { sampling: rfi_box::<A>(t2, waist)? }),
         LearnerKind::Moore => Method::Moore(MooreConfig::default()),
     };
     let mut c = LearnerConfig::new(method, region, seed);
-    if kind == LearnerKind::GfiAre {
-        c.goal = GoalChoice::RangeExpansion { axis: 0, step_fraction: t2.are_step_fraction };
+    if kind == LearnerKind::GfiPaperAre {
+        c.goal = GoalChoice::Frontier { axis: 0, step_fraction: t2.are_step_fraction };
     }
     Ok(c)
 }
@@ -237,7 +241,8 @@ pub fn run_new(opts: &RunOptions) -> Result<Summary, ExperimentError> {
         let mut l =
             Learner::<2, 18>::new(config_for::<18>(task, kind, seed, &t2)?, plant.bounds())?;
         let removed = prepare_output_dir(&parent_dir(&opts.state))?;
-        l.seed(&mut plant, &ramps::<18>(&t2.seed_ramps, t2.seed_elbow_ratio, true))?;
+        let seeds = seeds_2d(&t2, &plant, 1200.0)?;
+        l.seed(&mut plant, &seeds)?;
         drive(&mut l, &mut plant, opts.trials, &opts.state, opts.checkpoint_every)?;
         summarize(&l, Some(opts.state.clone()), removed)
     } else {

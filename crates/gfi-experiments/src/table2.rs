@@ -1,6 +1,8 @@
-//! The paper's Table 2: the rigid throwers' optimum, GFI (with and without Automatic Range
-//! Expansion), random fill-in and Moore's learner after 200 tries, and the tries random fill-in
-//! needs to catch up with GFI — each cell the mean over many seeds with its spread.
+//! The paper's Table 2: the rigid throwers' optimum; GFI as the paper describes it, with and
+//! without its Automatic Range Expansion; our GFI; random fill-in and Moore's learner after 200
+//! tries; and the tries random fill-in needs to catch up — each cell the mean over many seeds
+//! with its spread, scored two ways (best-entry lookup, and bracketing lookup executed on the
+//! plant).
 //!
 //! Every run is a pure function of (master seed, row, method, run index), so the table is
 //! bit-identical at any thread count.
@@ -51,14 +53,12 @@ pub struct Table2Config {
     pub tries: u64,
     /// Largest RFI run for the catch-up search (200 000 in the full run).
     pub catch_up_max: u64,
-    /// Scale on the probability-of-success spread (the spec's lever; 1 = median sensitivity).
-    pub spread_scale: f64,
-    /// ARE step as a fraction of the range.
+    /// GFI as the paper describes it, with the spec's defaults ([`GfiConfig::paper`]).
+    pub gfi_paper: GfiConfig,
+    /// Our GFI ([`GfiConfig::default`]).
+    pub gfi_ours: GfiConfig,
+    /// The paper's Automatic Range Expansion: the frontier's width as a fraction of the range.
     pub are_step_fraction: f64,
-    /// Local modifications per iteration.
-    pub local_candidates: usize,
-    /// Combination candidates per iteration.
-    pub combination_candidates: usize,
     /// RFI box for shoulder and elbow (rad/s): [lo, hi].
     pub rfi_arm_box: [f64; 2],
     /// RFI box for the waist (rad/s).
@@ -66,8 +66,14 @@ pub struct Table2Config {
     /// Teacher seeds: shoulder ramps v_k = c·k/6 for these c (rad/s).
     pub seed_ramps: Vec<f64>,
     /// The seeds' elbow ramp as a multiple of the shoulder ramp (0: shoulder only, the spec's
-    /// default; the spec's second prototype found 0.5 a large lever at 5k).
+    /// default).
     pub seed_elbow_ratio: f64,
+    /// 2-d teacher seeds (ours): each shoulder ramp gets a waist ramp, found by bisection on
+    /// the model, that lands it at this fraction of the region's lateral extent (one per
+    /// seed; empty: the 1-d seeds on y = 0, the spec's).
+    pub seed_lateral_fractions: Vec<f64>,
+    /// Lowest-penalty entries a bracketing lookup searches.
+    pub bracket_pool: usize,
     /// Learning-curve checkpoints (executions).
     pub checkpoints: Vec<u64>,
 }
@@ -80,14 +86,15 @@ impl Table2Config {
             runs: 20,
             tries: 200,
             catch_up_max: 200_000,
-            spread_scale: 1.0,
+            gfi_paper: GfiConfig::paper(),
+            gfi_ours: GfiConfig::default(),
             are_step_fraction: 0.05,
-            local_candidates: 5,
-            combination_candidates: 5,
             rfi_arm_box: [0.0, 3.0],
             rfi_waist_box: [0.0, 1.0],
             seed_ramps: vec![-1.0, -1.5, -2.0],
             seed_elbow_ratio: 0.0,
+            seed_lateral_fractions: vec![0.4, 0.2, 0.8],
+            bracket_pool: 32,
             checkpoints: vec![10, 20, 50, 100, 200],
         }
     }
@@ -102,14 +109,20 @@ impl Table2Config {
     pub fn validate(&self) -> Result<(), ExperimentError> {
         let bad =
             |name: &'static str, value: f64| Err(ExperimentError::InvalidConfig { name, value });
-        if self.runs == 0 {
-            return bad("runs", 0.0);
-        }
-        if self.runs > 1 << 20 {
+        if self.runs == 0 || self.runs > 1 << 20 {
             return bad("runs", self.runs as f64);
+        }
+        if self.tries < self.seed_ramps.len() as u64 + 1 {
+            return bad("tries", self.tries as f64);
+        }
+        if self.catch_up_max < self.tries {
+            return bad("catch_up_max", self.catch_up_max as f64);
         }
         if self.catch_up_max > gfi_core::limits::MAX_ENTRIES as u64 {
             return bad("catch_up_max", self.catch_up_max as f64);
+        }
+        if self.bracket_pool == 0 || self.bracket_pool > gfi_core::limits::MAX_COMBINATION_POOL {
+            return bad("bracket_pool", self.bracket_pool as f64);
         }
         // The teacher seeds must be valid actions: every setpoint within ±v_max.
         let v_max = RigidConfig::default().v_max;
@@ -122,24 +135,31 @@ impl Table2Config {
         {
             return bad("seed_ramps", c);
         }
+        if !self.seed_lateral_fractions.is_empty()
+            && self.seed_lateral_fractions.len() != self.seed_ramps.len()
+        {
+            return bad("seed_lateral_fractions", self.seed_lateral_fractions.len() as f64);
+        }
+        if let Some(&f) = self
+            .seed_lateral_fractions
+            .iter()
+            .find(|f| !(f.is_finite() && (0.0..=1.0).contains(*f)))
+        {
+            return bad("seed_lateral_fractions", f);
+        }
         for (n, m, waist, region) in [
             (1, 12, false, Region::new(vec![0.0], vec![2500.0])),
             (2, 18, true, Region::new(vec![0.0, 0.0], vec![2500.0, 1200.0])),
         ] {
-            let mut gfi = LearnerConfig::new(Method::Gfi(gfi_config(self)), region.clone(), 0);
-            gfi.validate(n, m)?;
-            gfi.goal =
-                GoalChoice::RangeExpansion { axis: 0, step_fraction: self.are_step_fraction };
-            gfi.validate(n, m)?;
+            for gfi in [&self.gfi_paper, &self.gfi_ours] {
+                let mut c = LearnerConfig::new(Method::Gfi(gfi.clone()), region.clone(), 0);
+                c.validate(n, m)?;
+                c.goal = GoalChoice::Frontier { axis: 0, step_fraction: self.are_step_fraction };
+                c.validate(n, m)?;
+            }
             let rfi = if waist { rfi_box::<18>(self, true)? } else { rfi_box::<12>(self, false)? };
             LearnerConfig::new(Method::Rfi(RfiConfig { sampling: rfi }), region, 0)
                 .validate(n, m)?;
-        }
-        if self.tries < self.seed_ramps.len() as u64 + 1 {
-            return bad("tries", self.tries as f64);
-        }
-        if self.catch_up_max < self.tries {
-            return bad("catch_up_max", self.catch_up_max as f64);
         }
         Ok(())
     }
@@ -187,20 +207,112 @@ pub struct Answer {
     pub error: f64,
 }
 
-/// One learner run: performance at each checkpoint, and its parts at the end.
+/// One learner run: performance at each checkpoint under both scorings, and its parts at the
+/// end.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Run {
     /// The run's stream index.
     pub stream: u64,
-    /// (executions, performance) at each checkpoint.
+    /// (executions, performance by best-entry lookup) at each checkpoint.
     pub curve: Vec<(u64, f64)>,
-    /// Final performance, error and effort parts.
+    /// (executions, performance by bracketing lookup, executed) at each checkpoint.
+    pub curve_bracketed: Vec<(u64, f64)>,
+    /// Final performance by best-entry lookup, error and effort parts.
     pub performance: gfi_core::Performance,
+    /// Final performance by bracketing lookup, executed on the plant.
+    pub bracketed: query::ExecutedPerformance,
     /// For the first run of each guided method: the best entry for every goal of the grid.
     pub answers: Vec<Answer>,
     /// For the first run of each guided method: the best entry's action for goals at 25, 50, 75
     /// and 100 % of the first task dimension's range.
     pub profiles: Vec<(f64, Vec<f64>)>,
+}
+
+/// The learners of a row, in the order of their stream indices' method field.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Learners {
+    /// GFI as the paper describes it, uniform goals (m = 0).
+    GfiPaper,
+    /// GFI as the paper describes it with its Automatic Range Expansion (m = 1).
+    GfiPaperAre,
+    /// Moore's learner (m = 2).
+    Moore,
+    /// Random fill-in (m = 3).
+    Rfi,
+    /// Our GFI (m = 4).
+    GfiOurs,
+}
+
+impl Learners {
+    /// Every learner, in stream order.
+    pub const ALL: [Learners; 5] = [
+        Learners::GfiPaper,
+        Learners::GfiPaperAre,
+        Learners::Moore,
+        Learners::Rfi,
+        Learners::GfiOurs,
+    ];
+
+    fn stream_field(self) -> u64 {
+        match self {
+            Learners::GfiPaper => 0,
+            Learners::GfiPaperAre => 1,
+            Learners::Moore => 2,
+            Learners::Rfi => 3,
+            Learners::GfiOurs => 4,
+        }
+    }
+
+    /// The report's name.
+    pub fn label(self) -> &'static str {
+        match self {
+            Learners::GfiPaper => "GFI paper",
+            Learners::GfiPaperAre => "GFI paper + ARE",
+            Learners::Moore => "Moore",
+            Learners::Rfi => "RFI",
+            Learners::GfiOurs => "GFI ours",
+        }
+    }
+}
+
+/// The cells of one learner under one scoring.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Cells {
+    /// GFI as the paper describes it (uniform goals).
+    pub gfi_paper: Cell,
+    /// GFI as the paper describes it with its ARE.
+    pub gfi_paper_are: Cell,
+    /// Our GFI.
+    pub gfi_ours: Cell,
+    /// Random fill-in.
+    pub rfi: Cell,
+    /// Moore's learner.
+    pub moore: Cell,
+}
+
+impl Cells {
+    /// The paper's "GFI": the better mean of GFI with and without its ARE.
+    pub fn gfi_paper_best(&self) -> Cell {
+        if self.gfi_paper_are.mean < self.gfi_paper.mean {
+            self.gfi_paper_are
+        } else {
+            self.gfi_paper
+        }
+    }
+}
+
+/// One scoring of a row: cells, the RFI curve and the catch-up.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Scoring {
+    /// Final cells.
+    pub cells: Cells,
+    /// Mean RFI performance at each catch-up checkpoint (total executions).
+    pub rfi_curve: Vec<(u64, f64)>,
+    /// Additional RFI tries to equal the paper's GFI (the better of GFI paper with and without
+    /// ARE), or `None` (over the max).
+    pub catch_up: Option<u64>,
+    /// Additional RFI tries to equal our GFI, or `None`.
+    pub catch_up_ours: Option<u64>,
 }
 
 /// One row of our table.
@@ -214,26 +326,23 @@ pub struct Row {
     pub opt_curve: OptCurve,
     /// Goals of the grid.
     pub grid_size: usize,
-    /// GFI (uniform goals) after `tries`.
-    pub gfi: Cell,
-    /// GFI with Automatic Range Expansion.
-    pub gfi_are: Cell,
-    /// RFI after `tries`.
-    pub rfi: Cell,
-    /// Moore's learner after `tries`.
-    pub moore: Cell,
-    /// Mean RFI performance at each catch-up checkpoint (total executions).
-    pub rfi_curve: Vec<(u64, f64)>,
-    /// Additional RFI tries needed to equal the better GFI variant, or `None` (over the max).
-    pub catch_up: Option<u64>,
-    /// Raw runs.
-    pub runs_gfi: Vec<Run>,
-    /// Raw runs.
-    pub runs_gfi_are: Vec<Run>,
-    /// Raw runs.
-    pub runs_rfi: Vec<Run>,
-    /// Raw runs.
-    pub runs_moore: Vec<Run>,
+    /// The teacher seeds of this row (actions).
+    pub seeds: Vec<Vec<f64>>,
+    /// Where the teacher seeds land (mm).
+    pub seed_landings: Vec<Vec<f64>>,
+    /// Scored by best-entry lookup (the table's stored entries, as the paper's "performance").
+    pub best_entry: Scoring,
+    /// Scored by bracketing lookup, executed on the plant.
+    pub bracketing: Scoring,
+    /// Raw runs of each learner, in [`Learners::ALL`] order.
+    pub runs: Vec<(Learners, Vec<Run>)>,
+}
+
+impl Row {
+    /// The runs of one learner.
+    pub fn runs_of(&self, l: Learners) -> &[Run] {
+        self.runs.iter().find(|(k, _)| *k == l).map(|(_, r)| r.as_slice()).unwrap_or(&[])
+    }
 }
 
 /// The whole table.
@@ -243,14 +352,6 @@ pub struct Table2 {
     pub config: Table2Config,
     /// The four rows.
     pub rows: Vec<Row>,
-}
-
-#[derive(Clone, Copy)]
-enum Which {
-    Gfi,
-    GfiAre,
-    Moore,
-    Rfi,
 }
 
 /// The log grid of catch-up checkpoints up to `max`.
@@ -287,6 +388,51 @@ pub(crate) fn ramps<const A: usize>(c: &[f64], elbow_ratio: f64, waist: bool) ->
         .collect()
 }
 
+/// The 2-d teacher seeds (ours): each shoulder ramp of [`ramps`] with a waist ramp
+/// v_k = w·k/6 whose amplitude w is found on the model (the smallest w ≥ 0 that reaches the
+/// target, by a scan and bisection) so that the throw lands at `fraction` × `lateral` mm to the
+/// side. Without fractions: the plain ramps (on y = 0).
+pub(crate) fn seeds_2d(
+    cfg: &Table2Config,
+    plant: &Thrower2d,
+    lateral: f64,
+) -> Result<Vec<[f64; 18]>, ExperimentError> {
+    let mut seeds = ramps::<18>(&cfg.seed_ramps, cfg.seed_elbow_ratio, true);
+    if cfg.seed_lateral_fractions.is_empty() {
+        return Ok(seeds);
+    }
+    let v_max = plant.config().v_max;
+    for (seed, &fraction) in seeds.iter_mut().zip(&cfg.seed_lateral_fractions) {
+        let target = fraction * lateral;
+        let lands = |w: f64, s: &mut [f64; 18]| -> Result<f64, ExperimentError> {
+            for k in 0..STEPS {
+                s[k] = w * (k + 1) as f64 / STEPS as f64;
+            }
+            Ok(plant.throw(s)?.landing_mm[1])
+        };
+        // y(0) = 0 and y is not monotone in w over the whole box (the throw swings round), so
+        // scan upwards for the first amplitude that reaches the target, then bisect there.
+        let scan = v_max / 128.0;
+        let mut hi = scan;
+        while lands(hi, seed)? < target {
+            hi += scan;
+            if hi > v_max {
+                return Err(ExperimentError::InvalidConfig {
+                    name: "seed_lateral_fractions",
+                    value: fraction,
+                });
+            }
+        }
+        let mut lo = hi - scan;
+        for _ in 0..80 {
+            let mid = 0.5 * (lo + hi);
+            if lands(mid, seed)? < target { lo = mid } else { hi = mid }
+        }
+        lands(hi, seed)?;
+    }
+    Ok(seeds)
+}
+
 /// The RFI sampling box.
 pub(crate) fn rfi_box<const A: usize>(
     cfg: &Table2Config,
@@ -303,91 +449,131 @@ pub(crate) fn rfi_box<const A: usize>(
     Ok(ActionBounds::new(lower, upper)?)
 }
 
-/// The GFI configuration of a Table 2 run.
-pub(crate) fn gfi_config(cfg: &Table2Config) -> GfiConfig {
-    GfiConfig {
-        local_candidates: cfg.local_candidates,
-        combination_candidates: cfg.combination_candidates,
-        screen: gfi_core::ScreenConfig { spread_scale: cfg.spread_scale, ..Default::default() },
-        ..GfiConfig::default()
-    }
-}
-
-#[allow(clippy::too_many_arguments)]
-fn run_one<const N: usize, const A: usize, P: Plant<N, A> + Clone>(
-    plant: &P,
-    which: Which,
-    cfg: &Table2Config,
-    region: &Region,
-    grid: &[[f64; N]],
-    stream: u64,
-    checkpoints: &[u64],
-    waist: bool,
-    first: bool,
-) -> Result<Run, ExperimentError> {
-    let mut p = plant.clone();
-    let method = match which {
-        Which::Gfi | Which::GfiAre => Method::Gfi(gfi_config(cfg)),
-        Which::Moore => Method::Moore(MooreConfig::default()),
-        Which::Rfi => Method::Rfi(RfiConfig { sampling: rfi_box::<A>(cfg, waist)? }),
-    };
-    let mut lc = LearnerConfig::new(method, region.clone(), cfg.master_seed);
-    lc.stream_index = stream;
-    if let Which::GfiAre = which {
-        lc.goal = GoalChoice::RangeExpansion { axis: 0, step_fraction: cfg.are_step_fraction };
-    }
-    let mut l = Learner::<N, A>::new(lc, p.bounds())?;
-    l.seed(&mut p, &ramps::<A>(&cfg.seed_ramps, cfg.seed_elbow_ratio, waist))?;
-    let penalty = Penalty::default();
-    let mut curve = Vec::with_capacity(checkpoints.len());
-    for &c in checkpoints {
-        if c > l.iteration() {
-            l.run(&mut p, c - l.iteration())?;
-        }
-        curve.push((c, query::performance(l.table(), grid, &penalty)?.penalty));
-    }
-    let performance = query::performance(l.table(), grid, &penalty)?;
-    let guided = matches!(which, Which::Gfi | Which::GfiAre);
-    let (mut answers, mut profiles) = (Vec::new(), Vec::new());
-    if first && guided {
-        for g in grid {
-            let b = query::best_entry(l.table(), g, &penalty)?;
-            answers.push(Answer {
-                goal: g.to_vec(),
-                effort: l.table().entries()[b.index].effort,
-                error: b.error,
-            });
-        }
-        for f in [0.25, 0.5, 0.75, 1.0] {
-            let mut g = [0.0; N];
-            g[0] = region.lower[0] + f * (region.upper[0] - region.lower[0]);
-            let b = query::best_entry(l.table(), &g, &penalty)?;
-            profiles.push((g[0], l.table().entries()[b.index].action.to_vec()));
-        }
-    }
-    Ok(Run { stream, curve, performance, answers, profiles })
-}
-
-fn stream_of(row: usize, which: Which, run: usize) -> u64 {
-    let w = match which {
-        Which::Gfi => 0,
-        Which::GfiAre => 1,
-        Which::Moore => 2,
-        Which::Rfi => 3,
-    };
-    ((row as u64) << 40) | (w << 32) | run as u64
-}
-
-#[allow(clippy::too_many_arguments)]
-fn row<const N: usize, const A: usize, P: Plant<N, A> + Clone + Sync>(
+/// What a row's runs share.
+struct RowSetup<'a, const N: usize, const A: usize, P> {
     index: usize,
-    task: &str,
-    plant: &P,
+    plant: &'a P,
     region: Region,
     grid: Vec<[f64; N]>,
+    seeds: Vec<[f64; A]>,
+    waist: bool,
+}
+
+impl<const N: usize, const A: usize, P: Plant<N, A> + Clone> RowSetup<'_, N, A, P> {
+    fn run_one(
+        &self,
+        which: Learners,
+        cfg: &Table2Config,
+        stream: u64,
+        checkpoints: &[u64],
+        first: bool,
+    ) -> Result<Run, ExperimentError> {
+        let mut p = self.plant.clone();
+        let method = match which {
+            Learners::GfiPaper | Learners::GfiPaperAre => Method::Gfi(cfg.gfi_paper.clone()),
+            Learners::GfiOurs => Method::Gfi(cfg.gfi_ours.clone()),
+            Learners::Moore => Method::Moore(MooreConfig::default()),
+            Learners::Rfi => Method::Rfi(RfiConfig { sampling: rfi_box::<A>(cfg, self.waist)? }),
+        };
+        let mut lc = LearnerConfig::new(method, self.region.clone(), cfg.master_seed);
+        lc.stream_index = stream;
+        if let Learners::GfiPaperAre = which {
+            lc.goal = GoalChoice::Frontier { axis: 0, step_fraction: cfg.are_step_fraction };
+        }
+        let mut l = Learner::<N, A>::new(lc, p.bounds())?;
+        l.seed(&mut p, &self.seeds)?;
+        let penalty = Penalty::default();
+        let mut curve = Vec::with_capacity(checkpoints.len());
+        let mut curve_bracketed = Vec::with_capacity(checkpoints.len());
+        for &c in checkpoints {
+            if c > l.iteration() {
+                l.run(&mut p, c - l.iteration())?;
+            }
+            curve.push((c, query::performance(l.table(), &self.grid, &penalty)?.penalty));
+            let b = query::bracketed_performance(
+                l.table(),
+                &self.grid,
+                &penalty,
+                cfg.bracket_pool,
+                &mut p,
+            )?;
+            curve_bracketed.push((c, b.performance.penalty));
+        }
+        let performance = query::performance(l.table(), &self.grid, &penalty)?;
+        let bracketed = query::bracketed_performance(
+            l.table(),
+            &self.grid,
+            &penalty,
+            cfg.bracket_pool,
+            &mut p,
+        )?;
+        let guided = !matches!(which, Learners::Rfi | Learners::Moore);
+        let (mut answers, mut profiles) = (Vec::new(), Vec::new());
+        if first && guided {
+            for g in &self.grid {
+                let b = query::best_entry(l.table(), g, &penalty)?;
+                answers.push(Answer {
+                    goal: g.to_vec(),
+                    effort: l.table().entries()[b.index].effort,
+                    error: b.error,
+                });
+            }
+            for f in [0.25, 0.5, 0.75, 1.0] {
+                let mut g = [0.0; N];
+                g[0] = self.region.lower[0] + f * (self.region.upper[0] - self.region.lower[0]);
+                let b = query::best_entry(l.table(), &g, &penalty)?;
+                profiles.push((g[0], l.table().entries()[b.index].action.to_vec()));
+            }
+        }
+        Ok(Run { stream, curve, curve_bracketed, performance, bracketed, answers, profiles })
+    }
+}
+
+fn stream_of(row: usize, which: Learners, run: usize) -> u64 {
+    ((row as u64) << 40) | (which.stream_field() << 32) | run as u64
+}
+
+fn scoring(
+    runs: &[(Learners, Vec<Run>)],
+    cfg: &Table2Config,
+    catch: &[u64],
+    curve_of: impl Fn(&Run) -> &[(u64, f64)],
+) -> Scoring {
+    let at = |runs: &[Run], c: u64| -> Vec<f64> {
+        runs.iter()
+            .filter_map(|r| curve_of(r).iter().find(|(k, _)| *k == c).map(|(_, v)| *v))
+            .collect()
+    };
+    let of = |l: Learners| {
+        let r = runs.iter().find(|(k, _)| *k == l).map(|(_, r)| r.as_slice()).unwrap_or(&[]);
+        Cell::of(&at(r, cfg.tries))
+    };
+    let cells = Cells {
+        gfi_paper: of(Learners::GfiPaper),
+        gfi_paper_are: of(Learners::GfiPaperAre),
+        gfi_ours: of(Learners::GfiOurs),
+        rfi: of(Learners::Rfi),
+        moore: of(Learners::Moore),
+    };
+    let rf =
+        runs.iter().find(|(k, _)| *k == Learners::Rfi).map(|(_, r)| r.as_slice()).unwrap_or(&[]);
+    let rfi_curve: Vec<(u64, f64)> =
+        catch.iter().map(|&c| (c, Cell::of(&at(rf, c)).mean)).collect();
+    let first_at =
+        |target: f64| rfi_curve.iter().find(|(_, m)| *m <= target).map(|(c, _)| c - cfg.tries);
+    Scoring {
+        catch_up: first_at(cells.gfi_paper_best().mean),
+        catch_up_ours: first_at(cells.gfi_ours.mean),
+        cells,
+        rfi_curve,
+    }
+}
+
+fn row<const N: usize, const A: usize, P: Plant<N, A> + Clone + Sync>(
+    task: &str,
+    setup: &RowSetup<'_, N, A, P>,
     (opt, opt_curve): (f64, OptCurve),
     cfg: &Table2Config,
-    waist: bool,
     progress: &(dyn Fn() + Sync),
 ) -> Result<Row, ExperimentError> {
     let mut checkpoints: Vec<u64> =
@@ -403,58 +589,40 @@ fn row<const N: usize, const A: usize, P: Plant<N, A> + Clone + Sync>(
         }
     }
     rfi_checks.sort_unstable();
-    let jobs: Vec<(Which, usize)> = [Which::Gfi, Which::GfiAre, Which::Moore, Which::Rfi]
-        .into_iter()
-        .flat_map(|w| (0..cfg.runs).map(move |r| (w, r)))
-        .collect();
-    let runs: Vec<Result<Run, ExperimentError>> = jobs
+    let jobs: Vec<(Learners, usize)> =
+        Learners::ALL.into_iter().flat_map(|w| (0..cfg.runs).map(move |r| (w, r))).collect();
+    let results: Vec<Result<Run, ExperimentError>> = jobs
         .par_iter()
         .map(|&(w, r)| {
-            let checks = if let Which::Rfi = w { &rfi_checks } else { &checkpoints };
-            let out = run_one::<N, A, P>(
-                plant,
-                w,
-                cfg,
-                &region,
-                &grid,
-                stream_of(index, w, r),
-                checks,
-                waist,
-                r == 0,
-            );
+            let checks = if let Learners::Rfi = w { &rfi_checks } else { &checkpoints };
+            let out = setup.run_one(w, cfg, stream_of(setup.index, w, r), checks, r == 0);
             progress();
             out
         })
         .collect();
-    let runs: Vec<Run> = runs.into_iter().collect::<Result<_, _>>()?;
-    let n = cfg.runs;
-    let (g, rest) = runs.split_at(n);
-    let (ga, rest) = rest.split_at(n);
-    let (mo, rf) = rest.split_at(n);
-    let at = |runs: &[Run], c: u64| -> Vec<f64> {
-        runs.iter().filter_map(|r| r.curve.iter().find(|(k, _)| *k == c).map(|(_, v)| *v)).collect()
-    };
-    let final_of = |runs: &[Run]| Cell::of(&at(runs, cfg.tries));
-    let (gfi, gfi_are) = (final_of(g), final_of(ga));
-    let target = gfi.mean.min(gfi_are.mean);
-    let rfi_curve: Vec<(u64, f64)> =
-        catch.iter().map(|&c| (c, Cell::of(&at(rf, c)).mean)).collect();
-    let catch_up = rfi_curve.iter().find(|(_, m)| *m <= target).map(|(c, _)| c - cfg.tries);
+    let flat: Vec<Run> = results.into_iter().collect::<Result<_, _>>()?;
+    let runs: Vec<(Learners, Vec<Run>)> =
+        Learners::ALL.iter().zip(flat.chunks(cfg.runs)).map(|(l, r)| (*l, r.to_vec())).collect();
+    let mut plant = setup.plant.clone();
+    let seed_landings = setup
+        .seeds
+        .iter()
+        .map(|s| plant.execute(s).map(|o| o.result.to_vec()))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| ExperimentError::InvalidConfig {
+            name: "teacher seed fails",
+            value: e.reason.len() as f64,
+        })?;
     Ok(Row {
         task: task.to_owned(),
         opt,
         opt_curve,
-        grid_size: grid.len(),
-        gfi,
-        gfi_are,
-        rfi: final_of(rf),
-        moore: final_of(mo),
-        rfi_curve,
-        catch_up,
-        runs_gfi: g.to_vec(),
-        runs_gfi_are: ga.to_vec(),
-        runs_rfi: rf.to_vec(),
-        runs_moore: mo.to_vec(),
+        grid_size: setup.grid.len(),
+        seeds: setup.seeds.iter().map(|s| s.to_vec()).collect(),
+        seed_landings,
+        best_entry: scoring(&runs, cfg, &catch, |r| &r.curve),
+        bracketing: scoring(&runs, cfg, &catch, |r| &r.curve_bracketed),
+        runs,
     })
 }
 
@@ -480,7 +648,7 @@ fn mean_opt<const N: usize, const A: usize, T: thrower_rigid::optimum::Different
 
 /// Number of learner runs [`run`] performs (for a progress bar).
 pub fn job_count(cfg: &Table2Config) -> u64 {
-    4 * 4 * cfg.runs as u64
+    4 * Learners::ALL.len() as u64 * cfg.runs as u64
 }
 
 /// Runs the four rows.
@@ -508,7 +676,10 @@ pub fn run_with_progress(
                     let region = Region::new(vec![0.0], vec![range]);
                     let grid = query::grid(&region, [101])?;
                     let opt = mean_opt(&t1, &grid)?;
-                    row::<1, 12, Thrower1d>(i, task, &t1, region, grid, opt, cfg, false, progress)
+                    let seeds = ramps::<12>(&cfg.seed_ramps, cfg.seed_elbow_ratio, false);
+                    let setup =
+                        RowSetup { index: i, plant: &t1, region, grid, seeds, waist: false };
+                    row::<1, 12, Thrower1d>(task, &setup, opt, cfg, progress)
                 })
                 .collect::<Result<Vec<Row>, ExperimentError>>()
         },
@@ -516,7 +687,9 @@ pub fn run_with_progress(
             let region = Region::new(vec![0.0, 0.0], vec![2500.0, 1200.0]);
             let grid = query::grid(&region, [26, 13])?;
             let opt = mean_opt(&t2, &grid)?;
-            row::<2, 18, Thrower2d>(3, "2d 2.5,1.2k", &t2, region, grid, opt, cfg, true, progress)
+            let seeds = seeds_2d(cfg, &t2, region.upper[1] - region.lower[1])?;
+            let setup = RowSetup { index: 3, plant: &t2, region, grid, seeds, waist: true };
+            row::<2, 18, Thrower2d>("2d 2.5,1.2k", &setup, opt, cfg, progress)
         },
     );
     let mut rows = one_d?;

@@ -283,9 +283,9 @@ fn nothing_is_created_before_the_arguments_are_checked() {
         vec!["run", "--task", "1d-5k", "--trials", "2", "--out"],
         vec!["run", "--task", "1d-5k", "--checkpoint-every", "0", "--out"],
         vec!["table2", "--runs", "0", "--out"],
-        vec!["table2", "--local-candidates", "0", "--combination-candidates", "0", "--out"],
         vec!["table2", "--seed-elbow-ratio", "1e6", "--out"],
-        vec!["table2", "--local-candidates", "100000000000", "--out"],
+        vec!["table2", "--are-step", "0", "--out"],
+        vec!["table2", "--catch-up-max", "100", "--out"],
     ] {
         let out = gfi().args(&args).arg(&nested).output().unwrap();
         assert!(!out.status.success(), "{args:?}");

@@ -1,7 +1,7 @@
 //! Table 2 runs: bit-identical at any thread count, and the ordering the paper reports on a
 //! small configuration.
 
-use gfi_experiments::table2::{Table2Config, catch_up_grid, run};
+use gfi_experiments::table2::{Learners, Table2Config, catch_up_grid, run};
 
 fn small() -> Table2Config {
     Table2Config { runs: 2, catch_up_max: 2000, ..Table2Config::full() }
@@ -24,11 +24,25 @@ fn guided_fill_in_beats_random_fill_in_on_every_row() {
     let t = run(&small()).unwrap();
     assert_eq!(t.rows.len(), 4);
     for r in &t.rows {
-        let best = r.gfi.mean.min(r.gfi_are.mean);
-        assert!(r.opt < best, "{}: Opt {} vs GFI {best}", r.task, r.opt);
-        assert!(best < r.rfi.mean, "{}: GFI {best} vs RFI {}", r.task, r.rfi.mean);
-        assert_eq!(r.runs_gfi.len(), 2);
-        assert_eq!(r.runs_rfi[0].curve.last().unwrap().0, 2000);
+        for sc in [&r.best_entry, &r.bracketing] {
+            let c = &sc.cells;
+            let best = c.gfi_paper_best().mean;
+            assert!(r.opt < best, "{}: Opt {} vs GFI {best}", r.task, r.opt);
+            assert!(best < c.rfi.mean, "{}: GFI {best} vs RFI {}", r.task, c.rfi.mean);
+            assert!(r.opt < c.gfi_ours.mean && c.gfi_ours.mean < c.rfi.mean, "{}", r.task);
+        }
+        assert_eq!(r.runs_of(Learners::GfiPaper).len(), 2);
+        assert_eq!(r.runs_of(Learners::Rfi)[0].curve.last().unwrap().0, 2000);
+        // The bracketing lookup answers most goals with a bracket on every row.
+        let b = &r.runs_of(Learners::GfiOurs)[0].bracketed;
+        assert!(
+            b.bracketed * 2 > r.grid_size,
+            "{}: {} of {} bracketed",
+            r.task,
+            b.bracketed,
+            r.grid_size
+        );
+        assert_eq!(b.failures, 0);
     }
     assert_eq!(t.rows[3].grid_size, 338);
 }
@@ -65,7 +79,11 @@ fn outputs_include_json_report_and_figures() {
         assert!(svg.contains("<svg") && svg.contains("<text"), "{stem}.svg");
     }
     // The learned 1-d table has an answer for every goal of the grid.
-    assert_eq!(t.rows[0].runs_gfi[0].answers.len(), 101);
+    assert_eq!(t.rows[0].runs_of(Learners::GfiOurs)[0].answers.len(), 101);
+    // The 2-d teacher seeds land where they were aimed: 40 %, 20 % and 80 % of 1200 mm.
+    for (landing, want) in t.rows[3].seed_landings.iter().zip([480.0, 240.0, 960.0]) {
+        assert!((landing[1] - want).abs() < 1e-6, "{landing:?} vs {want}");
+    }
     assert_eq!(t.rows[0].opt_curve.len(), 101);
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -118,6 +118,11 @@ macro_rules! thrower_impl {
             fn predicted_effort(&self, action: &[f64; $a]) -> Option<f64> {
                 Some(model::effort_and_gradient(action, $joints, self.config.step_time, None))
             }
+            fn effort_gradient(&self, action: &[f64; $a]) -> Option<[f64; $a]> {
+                let mut g = [0.0; $a];
+                model::effort_and_gradient(action, $joints, self.config.step_time, Some(&mut g));
+                Some(g)
+            }
         }
     };
 }

@@ -8,7 +8,7 @@
 //! errors exit with status 2. Arguments are checked before anything is created on disk.
 
 use std::io::{self, Write};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -105,28 +105,26 @@ enum Command {
         /// Worker threads; 0 or absent: one per core. Results do not depend on it.
         #[arg(long, value_parser = count, allow_negative_numbers = true)]
         threads: Option<usize>,
-        /// Scale on the probability-of-success spread.
-        #[arg(long, value_parser = number, allow_negative_numbers = true)]
-        spread_scale: Option<f64>,
-        /// ARE step as a fraction of the range.
+        /// The whole configuration as JSON (see --print-config), before the flags above.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Print the configuration the other flags give, as JSON, and exit without running.
+        #[arg(long)]
+        print_config: bool,
+        /// The paper's ARE: the frontier's width as a fraction of the range.
         #[arg(long, value_parser = number, allow_negative_numbers = true)]
         are_step: Option<f64>,
         /// Teacher seeds' elbow ramp as a multiple of the shoulder ramp.
         #[arg(long, value_parser = number, allow_negative_numbers = true)]
         seed_elbow_ratio: Option<f64>,
-        /// Local-modification candidates per iteration.
-        #[arg(long, value_parser = count, allow_negative_numbers = true)]
-        local_candidates: Option<usize>,
-        /// Combination candidates per iteration.
-        #[arg(long, value_parser = count, allow_negative_numbers = true)]
-        combination_candidates: Option<usize>,
     },
     /// Run one learner on one task and save its state.
     Run {
         /// Task: 1d-2.5k, 1d-5k, 1d-10k or 2d.
         #[arg(long, value_parser = parse_task)]
         task: Task,
-        /// Learner: gfi, gfi-are, rfi or moore.
+        /// Learner: gfi (ours), gfi-paper, gfi-paper-are (the paper's range expansion), rfi or
+        /// moore.
         #[arg(long, value_parser = parse_learner, default_value = "gfi")]
         learner: LearnerKind,
         /// Executions in all, the 3 teacher seeds included (so at least 3).
@@ -178,7 +176,8 @@ fn parse_task(s: &str) -> Result<Task, String> {
 }
 
 fn parse_learner(s: &str) -> Result<LearnerKind, String> {
-    LearnerKind::parse(s).ok_or_else(|| format!("unknown learner `{s}` (gfi, gfi-are, rfi, moore)"))
+    LearnerKind::parse(s)
+        .ok_or_else(|| format!("unknown learner `{s}` (gfi, gfi-paper, gfi-paper-are, rfi, moore)"))
 }
 
 fn print_summary(s: &single::Summary) -> Result<(), Stop> {
@@ -195,19 +194,51 @@ fn print_summary(s: &single::Summary) -> Result<(), Stop> {
     Ok(())
 }
 
-#[allow(clippy::too_many_arguments)]
-fn table2_command(
+/// The settings of `gfi table2`.
+struct Table2Args {
     quick: bool,
     runs: Option<usize>,
     catch_up_max: Option<u64>,
     seed: Option<u64>,
-    out: &Path,
-    revision: &str,
+    out: PathBuf,
+    revision: String,
     threads: Option<usize>,
-    knobs: [Option<f64>; 3],
-    candidates: [Option<usize>; 2],
-) -> Result<(), Stop> {
-    let mut cfg = if quick { Table2Config::quick() } else { Table2Config::full() };
+    config: Option<PathBuf>,
+    print_config: bool,
+    are_step: Option<f64>,
+    seed_elbow_ratio: Option<f64>,
+}
+
+fn table2_command(a: Table2Args) -> Result<(), Stop> {
+    let Table2Args {
+        quick,
+        runs,
+        catch_up_max,
+        seed,
+        out,
+        revision,
+        threads,
+        config,
+        print_config,
+        are_step,
+        seed_elbow_ratio,
+    } = a;
+    let (out, revision) = (out.as_path(), revision.as_str());
+    let mut cfg = match &config {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| Stop::Failed(format!("read {}: {e}", path.display())))?;
+            serde_json::from_str::<Table2Config>(&text).map_err(|e| {
+                Stop::Failed(format!("{}: not a Table 2 configuration: {e}", path.display()))
+            })?
+        }
+        None if quick => Table2Config::quick(),
+        None => Table2Config::full(),
+    };
+    if quick && config.is_some() {
+        cfg.runs = Table2Config::quick().runs;
+        cfg.catch_up_max = Table2Config::quick().catch_up_max;
+    }
     if let Some(r) = runs {
         cfg.runs = r;
     }
@@ -217,25 +248,19 @@ fn table2_command(
     if let Some(s) = seed {
         cfg.master_seed = s;
     }
-    let [spread_scale, are_step, seed_elbow_ratio] = knobs;
-    if let Some(v) = spread_scale {
-        cfg.spread_scale = v;
-    }
     if let Some(v) = are_step {
         cfg.are_step_fraction = v;
     }
     if let Some(v) = seed_elbow_ratio {
         cfg.seed_elbow_ratio = v;
     }
-    let [local, combination] = candidates;
-    if let Some(v) = local {
-        cfg.local_candidates = v;
-    }
-    if let Some(v) = combination {
-        cfg.combination_candidates = v;
-    }
     // Settings first, then the directory, then the run.
     cfg.validate()?;
+    if print_config {
+        let json = serde_json::to_string_pretty(&cfg)
+            .map_err(|e| Stop::Failed(format!("cannot encode the configuration: {e}")))?;
+        return say(&format!("{json}\n"));
+    }
     for p in prepare_output_dir(out)? {
         note(&format!("removed a stale temporary file of a killed run: {}", p.display()));
     }
@@ -273,22 +298,23 @@ fn run(command: Command) -> Result<(), Stop> {
             out,
             revision,
             threads,
-            spread_scale,
+            config,
+            print_config,
             are_step,
             seed_elbow_ratio,
-            local_candidates,
-            combination_candidates,
-        } => table2_command(
+        } => table2_command(Table2Args {
             quick,
             runs,
             catch_up_max,
             seed,
-            &out,
-            &revision,
+            out,
+            revision,
             threads,
-            [spread_scale, are_step, seed_elbow_ratio],
-            [local_candidates, combination_candidates],
-        ),
+            config,
+            print_config,
+            are_step,
+            seed_elbow_ratio,
+        }),
         Command::Run { task, learner, trials, seed, out, checkpoint_every, force } => {
             let opts = RunOptions {
                 task,
