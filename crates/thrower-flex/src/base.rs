@@ -19,7 +19,7 @@ use puma_rccl::{Arm, Interpolation, VelocitySchedule};
 
 use crate::error::FlexError;
 use crate::params::finite;
-use crate::trig::sin_cos;
+use crate::trig::sin_cos_array;
 
 /// The clamp's state at one time.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -416,8 +416,7 @@ impl PumaBase {
         let psi = beta + q[1];
         let (bd, bdd) = (qd[0], qdd[0]);
         let (pd, pdd) = (qd[0] + qd[1], qdd[0] + qdd[1]);
-        let (sb, cb) = sin_cos(beta);
-        let (sp, cp) = sin_cos(psi);
+        let ([sb, sp], [cb, cp]) = sin_cos_array(&[beta, psi]);
         let (d4, d6) = (self.d4, self.d6);
         let px = self.elbow[0] + d4 * cb + d6 * cp;
         let pz = self.elbow[1] + d4 * sb + d6 * sp;

@@ -19,7 +19,7 @@ use crate::base::BaseState;
 use crate::error::FlexError;
 use crate::model::ChainSpec;
 use crate::params::{CupFace, MassModel};
-use crate::trig::sin_cos;
+use crate::trig::{sin_cos, sin_cos_from};
 
 /// The integrated state: the free angles θ and their rates Φ (rad, rad/s).
 ///
@@ -73,6 +73,18 @@ impl<const N: usize> ChainState<N> {
         self.buf.as_mut_slice()[N + j] = v;
     }
 
+    /// The buffer from `skip` on (the integrator's view with a constant offset).
+    #[inline(always)]
+    pub(crate) fn tail(&self, skip: usize) -> &[f64] {
+        &self.buf.as_slice()[skip..]
+    }
+
+    /// The buffer from `skip` on, writable.
+    #[inline(always)]
+    pub(crate) fn tail_mut(&mut self, skip: usize) -> &mut [f64] {
+        &mut self.buf.as_mut_slice()[skip..]
+    }
+
     /// All N angles and rates, the imposed ones taken from the clamp.
     #[inline(always)]
     pub fn full(&self, base: &BaseState) -> ([f64; N], [f64; N]) {
@@ -109,6 +121,13 @@ impl<const N: usize> State for ChainState<N> {
 /// positive definite (a pivot D_jj ≤ 0 or non-finite).
 #[inline(always)]
 pub(crate) fn cholesky_in_place<const N: usize>(a: &mut SMatrix<f64, N, N>, first: usize) -> bool {
+    if first == 1 { ldlt::<N, 1>(a) } else { ldlt::<N, 0>(a) }
+}
+
+/// [`cholesky_in_place`] with the first index a constant (the loops unroll).
+#[inline(always)]
+fn ldlt<const N: usize, const F: usize>(a: &mut SMatrix<f64, N, N>) -> bool {
+    let first = F;
     let mut d = [0.0; N];
     for j in first..N {
         let mut dj = a[(j, j)];
@@ -140,6 +159,13 @@ pub(crate) fn cholesky_solve<const N: usize>(
     b: &mut [f64; N],
     first: usize,
 ) {
+    if first == 1 { ldlt_solve::<N, 1>(l, b) } else { ldlt_solve::<N, 0>(l, b) }
+}
+
+/// [`cholesky_solve`] with the first index a constant.
+#[inline(always)]
+fn ldlt_solve<const N: usize, const F: usize>(l: &SMatrix<f64, N, N>, b: &mut [f64; N]) {
+    let first = F;
     for i in first..N {
         let mut s = b[i];
         for k in first..i {
@@ -185,6 +211,10 @@ pub struct Evaluation<const N: usize> {
     pub normal_force: f64,
     /// Whether the mass matrix was positive definite (else `acc` is NaN).
     pub ok: bool,
+    /// cos θ_j of all N angles at the state (for reuse: the tip, the cup frame).
+    pub cos: [f64; N],
+    /// sin θ_j of all N angles.
+    pub sin: [f64; N],
 }
 
 /// The equations of motion for N segments with precomputed coefficients.
@@ -262,17 +292,20 @@ impl<const N: usize> Chain<N> {
     /// Cosines and sines of all N angles (the imposed one from the clamp).
     #[inline(always)]
     fn trig(&self, base: &BaseState, th: &[f64; N]) -> ([f64; N], [f64; N]) {
-        let mut cs = [0.0; N];
-        let mut sn = [0.0; N];
-        for j in 0..N {
-            if j < self.first {
-                cs[j] = base.cos_phi;
-                sn[j] = base.sin_phi;
-            } else {
-                let (s, c) = sin_cos(th[j]);
-                cs[j] = c;
-                sn[j] = s;
-            }
+        if self.first == 1 {
+            Self::trig_with::<1>(base, th)
+        } else {
+            Self::trig_with::<0>(base, th)
+        }
+    }
+
+    /// [`Chain::trig`] with the first free segment a constant.
+    #[inline(always)]
+    fn trig_with<const F: usize>(base: &BaseState, th: &[f64; N]) -> ([f64; N], [f64; N]) {
+        let (mut sn, mut cs) = sin_cos_from::<N, F>(th);
+        for j in 0..F.min(N) {
+            cs[j] = base.cos_phi;
+            sn[j] = base.sin_phi;
         }
         (cs, sn)
     }
@@ -288,10 +321,28 @@ impl<const N: usize> Chain<N> {
         sn: &[f64; N],
         attached: bool,
     ) -> Evaluation<N> {
+        if self.first == 1 {
+            self.evaluate_with::<1>(base, th, om, cs, sn, attached)
+        } else {
+            self.evaluate_with::<0>(base, th, om, cs, sn, attached)
+        }
+    }
+
+    /// [`Chain::evaluate_full`] with the first free segment a constant (the loops unroll).
+    #[inline(always)]
+    fn evaluate_with<const F: usize>(
+        &self,
+        base: &BaseState,
+        th: &[f64; N],
+        om: &[f64; N],
+        cs: &[f64; N],
+        sn: &[f64; N],
+        attached: bool,
+    ) -> Evaluation<N> {
         let w = usize::from(attached);
         let ah2 = &self.ah2[w];
         let hs = &self.hs[w];
-        let first = self.first;
+        let first = F;
         // G = g − r̈₀, with g = (0, −g).
         let gx = -base.a[0];
         let gy = -self.g - base.a[1];
@@ -329,9 +380,9 @@ impl<const N: usize> Chain<N> {
             }
             acc[0] = base.phi_ddot;
         }
-        let ok = cholesky_in_place(&mut a, first);
+        let ok = ldlt::<N, F>(&mut a);
         if ok {
-            cholesky_solve(&a, &mut acc, first);
+            ldlt_solve::<N, F>(&a, &mut acc);
         } else {
             for v in acc.iter_mut().skip(first) {
                 *v = f64::NAN;
@@ -350,7 +401,7 @@ impl<const N: usize> Chain<N> {
         } else {
             0.0
         };
-        Evaluation { acc, normal_force, ok }
+        Evaluation { acc, normal_force, ok, cos: *cs, sin: *sn }
     }
 
     /// Evaluates the equations of motion at `y` with the clamp in `base`: writes ẏ into `dy`
@@ -383,23 +434,43 @@ impl<const N: usize> Chain<N> {
     /// The cup's position r_N (m), velocity (m/s) and the last segment's angle θ_N.
     #[inline(always)]
     pub fn tip(&self, base: &BaseState, y: &ChainState<N>) -> ([f64; 2], [f64; 2], f64) {
-        let (th, om) = y.full(base);
+        let (th, _) = y.full(base);
+        let (cs, sn) = self.trig(base, &th);
+        let (p, v) = self.tip_with_trig(base, y, &cs, &sn);
+        (p, v, th[N - 1])
+    }
+
+    /// [`Chain::tip`] from the cosines and sines of all N angles (an [`Evaluation`]'s).
+    #[inline(always)]
+    pub fn tip_with_trig(
+        &self,
+        base: &BaseState,
+        y: &ChainState<N>,
+        cs: &[f64; N],
+        sn: &[f64; N],
+    ) -> ([f64; 2], [f64; 2]) {
+        let (_, om) = y.full(base);
         let (mut x, mut z) = (base.r[0], base.r[1]);
         let (mut vx, mut vz) = (base.v[0], base.v[1]);
         for j in 0..N {
-            let (s, c) = if j < self.first { (base.sin_phi, base.cos_phi) } else { sin_cos(th[j]) };
-            x += self.h * c;
-            z += self.h * s;
-            vx -= self.h * om[j] * s;
-            vz += self.h * om[j] * c;
+            x += self.h * cs[j];
+            z += self.h * sn[j];
+            vx -= self.h * om[j] * sn[j];
+            vz += self.h * om[j] * cs[j];
         }
-        ([x, z], [vx, vz], th[N - 1])
+        ([x, z], [vx, vz])
     }
 
     /// The cup axis n = σ e⊥(θ_N) and the tangent e(θ_N) for a last-segment angle.
     #[inline(always)]
     pub fn cup_frame(&self, theta_n: f64) -> ([f64; 2], [f64; 2]) {
         let (s, c) = sin_cos(theta_n);
+        self.cup_frame_with_trig(c, s)
+    }
+
+    /// [`Chain::cup_frame`] from cos θ_N and sin θ_N.
+    #[inline(always)]
+    pub fn cup_frame_with_trig(&self, c: f64, s: f64) -> ([f64; 2], [f64; 2]) {
         ([-self.sigma * s, self.sigma * c], [c, s])
     }
 
@@ -407,6 +478,12 @@ impl<const N: usize> Chain<N> {
     /// |r_N − (r₀ + L e(φ))| (m).
     pub fn tip_deflection(&self, base: &BaseState, y: &ChainState<N>) -> f64 {
         let (p, _, _) = self.tip(base, y);
+        self.deflection_of(base, p)
+    }
+
+    /// The tip deflection for a tip at `p`.
+    #[inline(always)]
+    pub(crate) fn deflection_of(&self, base: &BaseState, p: [f64; 2]) -> f64 {
         let l = self.spec.stick.length;
         let dx = p[0] - (base.r[0] + l * base.cos_phi);
         let dz = p[1] - (base.r[1] + l * base.sin_phi);

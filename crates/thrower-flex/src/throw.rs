@@ -341,6 +341,8 @@ struct LastEval<const N: usize> {
     y: ChainState<N>,
     base: BaseState,
     normal_force: f64,
+    cos: [f64; N],
+    sin: [f64; N],
 }
 
 struct Cache<const N: usize>(Cell<Option<LastEval<N>>>);
@@ -353,6 +355,23 @@ impl<const N: usize> Cache<N> {
     }
 }
 
+/// The integrated state with the first free segment `F` a constant: the same numbers as a
+/// [`ChainState`], shown to the integrator as a slice of the constant length 2(N − F), so its
+/// loops unroll (`F` = 1 for variant P, 0 otherwise; chosen once per throw).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Free<const N: usize, const F: usize>(ChainState<N>);
+
+impl<const N: usize, const F: usize> gfi_ode::State for Free<N, F> {
+    #[inline(always)]
+    fn as_slice(&self) -> &[f64] {
+        self.0.tail(2 * F)
+    }
+    #[inline(always)]
+    fn as_mut_slice(&mut self) -> &mut [f64] {
+        self.0.tail_mut(2 * F)
+    }
+}
+
 /// Release: F·n falls through zero.
 struct ReleaseEvent<'a, const N: usize, B> {
     chain: &'a Chain<N>,
@@ -361,9 +380,12 @@ struct ReleaseEvent<'a, const N: usize, B> {
     evals: u64,
 }
 
-impl<const N: usize, B: BaseMotion> EventFunctions<ChainState<N>, 1> for ReleaseEvent<'_, N, B> {
+impl<const N: usize, const F: usize, B: BaseMotion> EventFunctions<Free<N, F>, 1>
+    for ReleaseEvent<'_, N, B>
+{
     #[inline]
-    fn eval(&mut self, t: f64, y: &ChainState<N>, g: &mut [f64; 1]) {
+    fn eval(&mut self, t: f64, y: &Free<N, F>, g: &mut [f64; 1]) {
+        let y = &y.0;
         g[0] = match self.cache.hit(t, y) {
             Some(e) => e.normal_force,
             None => {
@@ -372,7 +394,7 @@ impl<const N: usize, B: BaseMotion> EventFunctions<ChainState<N>, 1> for Release
             }
         };
     }
-    fn on_event(&mut self, _index: usize, _t: f64, _y: &ChainState<N>) -> EventAction {
+    fn on_event(&mut self, _index: usize, _t: f64, _y: &Free<N, F>) -> EventAction {
         EventAction::Stop
     }
 }
@@ -426,17 +448,22 @@ impl<const N: usize, B: BaseMotion> RecaptureEvents<'_, N, B> {
     /// d·n, d·t and g₃ at (t, y).
     #[inline(always)]
     fn offsets(&mut self, t: f64, y: &ChainState<N>) -> (f64, f64, f64) {
-        let base = match self.cache.hit(t, y) {
-            Some(e) => e.base,
+        let (base, tip, n, tang) = match self.cache.hit(t, y) {
+            Some(e) => {
+                let (tip, _) = self.chain.tip_with_trig(&e.base, y, &e.cos, &e.sin);
+                let (n, tang) = self.chain.cup_frame_with_trig(e.cos[N - 1], e.sin[N - 1]);
+                (e.base, tip, n, tang)
+            }
             None => {
                 self.evals += 1;
-                self.base.state(t)
+                let base = self.base.state(t);
+                let (tip, _, theta_n) = self.chain.tip(&base, y);
+                let (n, tang) = self.chain.cup_frame(theta_n);
+                (base, tip, n, tang)
             }
         };
-        let (tip, _, theta_n) = self.chain.tip(&base, y);
         let (b, _) = self.flight.at(t);
         let d = [b[0] - tip[0], b[1] - tip[1]];
-        let (n, tang) = self.chain.cup_frame(theta_n);
         let g3 = (t - self.rest_from).min(clearance(&self.flight, &base, t, self.reach));
         (d[0] * n[0] + d[1] * n[1], d[0] * tang[0] + d[1] * tang[1], g3)
     }
@@ -457,13 +484,16 @@ impl<const N: usize, B: BaseMotion> RecaptureEvents<'_, N, B> {
     }
 }
 
-impl<const N: usize, B: BaseMotion> EventFunctions<ChainState<N>, 4> for RecaptureEvents<'_, N, B> {
+impl<const N: usize, const F: usize, B: BaseMotion> EventFunctions<Free<N, F>, 4>
+    for RecaptureEvents<'_, N, B>
+{
     #[inline]
-    fn eval(&mut self, t: f64, y: &ChainState<N>, g: &mut [f64; 4]) {
-        let (dn, _, g3) = self.offsets(t, y);
+    fn eval(&mut self, t: f64, y: &Free<N, F>, g: &mut [f64; 4]) {
+        let (dn, _, g3) = self.offsets(t, &y.0);
         *g = [dn - self.gap, dn, dn + self.gap, g3];
     }
-    fn on_event(&mut self, index: usize, t: f64, y: &ChainState<N>) -> EventAction {
+    fn on_event(&mut self, index: usize, t: f64, y: &Free<N, F>) -> EventAction {
+        let y = &y.0;
         match (index, self.state) {
             (0, _) => {
                 self.state = Arming::Armed;
@@ -480,7 +510,7 @@ impl<const N: usize, B: BaseMotion> EventFunctions<ChainState<N>, 4> for Recaptu
 }
 
 /// Tracks the largest tip deflection at step ends and records shapes at output times.
-struct Tracker<'a, const N: usize, B> {
+struct Tracker<'a, const N: usize, const F: usize, B> {
     chain: &'a Chain<N>,
     base: &'a B,
     cache: &'a Cache<N>,
@@ -489,11 +519,11 @@ struct Tracker<'a, const N: usize, B> {
     record: Option<&'a mut Vec<ShapeFrame>>,
     out_times: &'a [f64],
     next_out: usize,
-    scratch: ChainState<N>,
+    scratch: Free<N, F>,
     evals: u64,
 }
 
-impl<const N: usize, B: BaseMotion> Tracker<'_, N, B> {
+impl<const N: usize, const F: usize, B: BaseMotion> Tracker<'_, N, F, B> {
     fn frame(&mut self, t: f64, y: &ChainState<N>) {
         let base = self.base.state(t);
         let nodes = self.chain.nodes(&base, y);
@@ -507,32 +537,35 @@ impl<const N: usize, B: BaseMotion> Tracker<'_, N, B> {
     }
 }
 
-impl<const N: usize, B: BaseMotion> Observer<ChainState<N>> for Tracker<'_, N, B> {
+impl<const N: usize, const F: usize, B: BaseMotion> Observer<Free<N, F>> for Tracker<'_, N, F, B> {
     fn wants_dense(&self) -> bool {
         self.record.is_some()
     }
-    fn start(&mut self, t0: f64, y0: &ChainState<N>) -> Control {
+    fn start(&mut self, t0: f64, y0: &Free<N, F>) -> Control {
         if self.record.is_some() {
             while self.next_out < self.out_times.len() && self.out_times[self.next_out] <= t0 {
                 if self.out_times[self.next_out] == t0 {
-                    self.frame(t0, y0);
+                    self.frame(t0, &y0.0);
                 }
                 self.next_out += 1;
             }
         }
         Control::Continue
     }
-    fn step(&mut self, step: &Step<'_, ChainState<N>>) -> Control {
-        let mut y = self.scratch;
-        if step.state_at(step.t, &mut y) {
-            let base = match self.cache.hit(step.t, &y) {
-                Some(e) => e.base,
+    fn step(&mut self, step: &Step<'_, Free<N, F>>) -> Control {
+        let mut yf = self.scratch;
+        if step.state_at(step.t, &mut yf) {
+            let y = yf.0;
+            let d = match self.cache.hit(step.t, &y) {
+                Some(e) => {
+                    let (p, _) = self.chain.tip_with_trig(&e.base, &y, &e.cos, &e.sin);
+                    self.chain.deflection_of(&e.base, p)
+                }
                 None => {
                     self.evals += 1;
-                    self.base.state(step.t)
+                    self.chain.tip_deflection(&self.base.state(step.t), &y)
                 }
             };
-            let d = self.chain.tip_deflection(&base, &y);
             if d > self.max_deflection {
                 self.max_deflection = d;
             }
@@ -542,7 +575,7 @@ impl<const N: usize, B: BaseMotion> Observer<ChainState<N>> for Tracker<'_, N, B
                 let t = self.out_times[self.next_out];
                 let mut s = self.scratch;
                 if step.state_at(t, &mut s) {
-                    self.frame(t, &s);
+                    self.frame(t, &s.0);
                 }
                 self.next_out += 1;
             }
@@ -795,6 +828,30 @@ pub(crate) fn simulate<const N: usize, B: BaseMotion>(
     chain: &Chain<N>,
     base: &B,
     y0: ChainState<N>,
+    span: (f64, f64),
+    out_times: &[f64],
+    record: Option<&mut Vec<ShapeFrame>>,
+) -> Result<ThrowReport, FlexError> {
+    if y0.first() != chain.first() {
+        return Err(FlexError::DimensionMismatch {
+            what: "first free segment of the state",
+            expected: chain.first(),
+            got: y0.first(),
+        });
+    }
+    if chain.first() == 1 {
+        simulate_with::<N, 1, B>(config, chain, base, Free(y0), span, out_times, record)
+    } else {
+        simulate_with::<N, 0, B>(config, chain, base, Free(y0), span, out_times, record)
+    }
+}
+
+/// [`simulate`] with the first free segment a constant.
+fn simulate_with<const N: usize, const F: usize, B: BaseMotion>(
+    config: &FlexConfig,
+    chain: &Chain<N>,
+    base: &B,
+    y0: Free<N, F>,
     (t_start, t_end): (f64, f64),
     out_times: &[f64],
     mut record: Option<&mut Vec<ShapeFrame>>,
@@ -820,22 +877,24 @@ pub(crate) fn simulate<const N: usize, B: BaseMotion>(
     };
     loop {
         // ---- The ball rides in the cup until F·n falls through 0. ----
-        let fn_now = chain.evaluate(&base.state(t), &y, true).normal_force;
+        let fn_now = chain.evaluate(&base.state(t), &y.0, true).normal_force;
         stats.event_evals += 1;
         if fn_now > 0.0 {
             let mut last = (f64::NAN, base.state(t));
-            let mut system = |tt: f64, yy: &ChainState<N>, dy: &mut ChainState<N>| {
+            let mut system = |tt: f64, yy: &Free<N, F>, dy: &mut Free<N, F>| {
                 // Stages 6 and 7 of a step share their time: one clamp evaluation for both.
                 if tt != last.0 {
                     last = (tt, base.state(tt));
                 }
                 let b = last.1;
-                let e = chain.rhs(&b, yy, dy, true);
+                let e = chain.rhs(&b, &yy.0, &mut dy.0, true);
                 cache.0.set(Some(LastEval {
                     t: tt,
-                    y: *yy,
+                    y: yy.0,
                     base: b,
                     normal_force: e.normal_force,
+                    cos: e.cos,
+                    sin: e.sin,
                 }));
             };
             let events_fn = ReleaseEvent { chain, base, cache: &cache, evals: 0 };
@@ -880,7 +939,7 @@ pub(crate) fn simulate<const N: usize, B: BaseMotion>(
         }
         // ---- Release at t. ----
         let b = base.state(t);
-        let (p, v, _) = chain.tip(&b, &y);
+        let (p, v, _) = chain.tip(&b, &y.0);
         flight = Flight { p, v, t0: t, g: config.gravity };
         releases += 1;
         if releases == 1 {
@@ -899,13 +958,20 @@ pub(crate) fn simulate<const N: usize, B: BaseMotion>(
         let mut clear = false;
         if stop > t {
             let mut last = (f64::NAN, base.state(t));
-            let mut system = |tt: f64, yy: &ChainState<N>, dy: &mut ChainState<N>| {
+            let mut system = |tt: f64, yy: &Free<N, F>, dy: &mut Free<N, F>| {
                 if tt != last.0 {
                     last = (tt, base.state(tt));
                 }
                 let b = last.1;
-                chain.rhs(&b, yy, dy, false);
-                cache.0.set(Some(LastEval { t: tt, y: *yy, base: b, normal_force: 0.0 }));
+                let e = chain.rhs(&b, &yy.0, &mut dy.0, false);
+                cache.0.set(Some(LastEval {
+                    t: tt,
+                    y: yy.0,
+                    base: b,
+                    normal_force: 0.0,
+                    cos: e.cos,
+                    sin: e.sin,
+                }));
             };
             let tracker = Tracker {
                 chain,
@@ -985,7 +1051,7 @@ pub(crate) fn simulate<const N: usize, B: BaseMotion>(
             log.push(EventKind::Recapture, t);
             if config.cup.recapture == RecaptureRule::Plastic {
                 let (_, ball_v) = flight.at(t);
-                y = chain.plastic_impact(&base.state(t), &y, ball_v)?;
+                y = Free(chain.plastic_impact(&base.state(t), &y.0, ball_v)?);
             }
             continue;
         }

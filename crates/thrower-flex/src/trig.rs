@@ -40,7 +40,38 @@ pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
         // Huge or non-finite: the platform's (NaN stays NaN).
         return x.sin_cos();
     }
-    let nf = (x * FRAC_2_PI + ROUND) - ROUND;
+    kernel(x)
+}
+
+/// sin and cos of every element (the same bits as [`sin_cos`] element by element; written
+/// over arrays so that the compiler can pair the lanes).
+#[inline(always)]
+pub(crate) fn sin_cos_array<const K: usize>(x: &[f64; K]) -> ([f64; K], [f64; K]) {
+    sin_cos_from::<K, 0>(x)
+}
+
+/// [`sin_cos_array`] of the elements from index `F` on; the first `F` are left 0.
+#[inline(always)]
+pub(crate) fn sin_cos_from<const K: usize, const F: usize>(x: &[f64; K]) -> ([f64; K], [f64; K]) {
+    let mut s = [0.0; K];
+    let mut c = [0.0; K];
+    if x[F.min(K)..].iter().any(|v| v.is_nan() || v.abs() >= 1e6) {
+        for k in F..K {
+            (s[k], c[k]) = sin_cos(x[k]);
+        }
+        return (s, c);
+    }
+    for k in F..K {
+        (s[k], c[k]) = kernel(x[k]);
+    }
+    (s, c)
+}
+
+/// The reduction and the kernels, for |x| < 10⁶.
+#[inline(always)]
+fn kernel(x: f64) -> (f64, f64) {
+    let shifted = x * FRAC_2_PI + ROUND;
+    let nf = shifted - ROUND;
     let r = ((x - nf * PIO2_1) - nf * PIO2_2) - nf * PIO2_3;
     let z = r * r;
     // __kernel_sin(r, 0).
@@ -53,9 +84,10 @@ pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
     let w = 1.0 - hz;
     let c = w + (((1.0 - w) - hz) + z * rc);
     // Quadrant n mod 4 without branches (the angles of a throw sit near quadrant boundaries,
-    // where a branch mispredicts): odd quadrants swap sin and cos; sin is negated in quadrants
+    // where a branch mispredicts), read from the low mantissa bits of x·2/π + 1.5·2⁵² (that is
+    // 2⁵¹ + n, and 4 divides 2⁵¹): odd quadrants swap sin and cos; sin is negated in quadrants
     // 2, 3 and cos in 1, 2.
-    let q = (nf as i64 as u64) & 3;
+    let q = shifted.to_bits() & 3;
     let swap = 0u64.wrapping_sub(q & 1);
     let (sb, cb) = (s.to_bits(), c.to_bits());
     let sin_bits = (sb & !swap) | (cb & swap);
@@ -95,6 +127,22 @@ mod tests {
             check(x);
         }
         assert_eq!(sin_cos(0.0), (0.0, 1.0));
+        // The array form gives the same bits.
+        let xs = [-7.3, -std::f64::consts::FRAC_PI_2, 0.0, std::f64::consts::FRAC_PI_4, 2.9, 1e5];
+        let (s, c) = sin_cos_array(&xs);
+        for k in 0..xs.len() {
+            assert_eq!((s[k].to_bits(), c[k].to_bits()), {
+                let (a, b) = sin_cos(xs[k]);
+                (a.to_bits(), b.to_bits())
+            });
+        }
+        let (s, c) = sin_cos_array(&[1.0, f64::NAN]);
+        assert!(s[1].is_nan() && c[1].is_nan());
+        assert_eq!(s[0].to_bits(), sin_cos(1.0).0.to_bits(), "a NaN neighbour changes nothing");
+        // From an index on: the first elements are left alone.
+        let (s, c) = sin_cos_from::<3, 1>(&[5.0, 1.0, 2.0]);
+        assert_eq!((s[0], c[0]), (0.0, 0.0));
+        assert_eq!(s[2].to_bits(), sin_cos(2.0).0.to_bits());
     }
 
     #[test]
