@@ -11,7 +11,9 @@
 //! - throws per second for a batch of 10 000 random commands, on one thread and with rayon on
 //!   every core.
 //!
-//! Run with `cargo bench -p thrower-flex`.
+//! Run with `cargo bench -p thrower-flex`. Diagnostics (step counts, how many random commands
+//! land) go to stderr.
+#![allow(clippy::print_stderr)]
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -122,28 +124,18 @@ fn bench_attached_phase(c: &mut Criterion) {
     let (s0, s1) = (0.0, 2.0);
     let tol = 1e-6;
     {
+        // Once, outside the timing: the step counts of both, and their solutions at the 20 ms
+        // output times (ode_solvers' value at the end of a single output interval is not
+        // usable, so both are compared on the paper's output grid).
+        let times: Vec<f64> = (1..=100).map(|k| 0.02 * f64::from(k)).collect();
+        let mut ours_out = Vec::new();
         let mut y = y0a;
         let mut s = Dopri5::new(Dopri5Options::with_tolerance(tol), &y).unwrap();
         let mut f = |x: f64, y: &[f64; 4], dy: &mut [f64; 4]| sys.rhs(x, y, dy);
-        let ours = s.integrate(&mut f, s0, &mut y, s1).unwrap().stats;
+        let mut obs =
+            gfi_ode::OutputAt::new(&times, true, &y, |_t, y: &[f64; 4]| ours_out.push(*y)).unwrap();
+        let ours = s.solve(&mut f, s0, &mut y, s1, &mut obs).unwrap().stats;
         let mut o = ode_solvers::Dopri5::new(
-            Attached { chain: &chain, base: &base, first: chain.first(), t0 },
-            s0,
-            s1,
-            s1 - s0,
-            y0,
-            tol,
-            tol,
-        );
-        let theirs = o.integrate().unwrap();
-        let last = o.y_out().last().unwrap();
-        eprintln!(
-            "ours {y:?}\ntheirs {:?} at {:?} ({} outputs)",
-            last.as_slice(),
-            o.x_out().last(),
-            o.x_out().len()
-        );
-        let mut o2 = ode_solvers::Dopri5::new(
             Attached { chain: &chain, base: &base, first: chain.first(), t0 },
             s0,
             s1,
@@ -152,27 +144,22 @@ fn bench_attached_phase(c: &mut Criterion) {
             tol,
             tol,
         );
-        o2.integrate().unwrap();
+        let theirs = o.integrate().unwrap();
+        let diff = o
+            .y_out()
+            .iter()
+            .skip(1)
+            .zip(&ours_out)
+            .map(|(a, b)| (0..4).map(|i| (a[i] - b[i]).abs()).fold(0.0, f64::max))
+            .fold(0.0, f64::max);
         eprintln!(
-            "theirs dx=0.02: {:?} at {:?}; at 1.0: {:?}",
-            o2.y_out().last().unwrap().as_slice(),
-            o2.x_out().last(),
-            o2.y_out()[50].as_slice()
-        );
-        let mut y3 = y0a;
-        let mut s3 = Dopri5::new(Dopri5Options::with_tolerance(tol), &y3).unwrap();
-        let mut f3 = |x: f64, y: &[f64; 4], dy: &mut [f64; 4]| sys.rhs(x, y, dy);
-        s3.integrate(&mut f3, s0, &mut y3, 1.0).unwrap();
-        eprintln!("ours at 1.0: {y3:?}");
-        eprintln!(
-            "attached phase: gfi-ode {} RHS calls, {} accepted, {} rejected; ode_solvers {} RHS calls, {} accepted, {} rejected; final states differ by {:e}",
+            "attached phase: gfi-ode {} RHS calls, {} accepted, {} rejected; ode_solvers {} RHS calls, {} accepted, {} rejected; largest difference at the 20 ms outputs {diff:e}",
             ours.rhs_evals,
             ours.naccpt,
             ours.nrejct,
             theirs.num_eval,
             theirs.accepted_steps,
             theirs.rejected_steps,
-            (0..4).map(|i| (y[i] - last[i]).abs()).fold(0.0, f64::max)
         );
     }
     let mut g = c.benchmark_group("attached_phase_whip_2s_1e-6");
