@@ -1,6 +1,10 @@
 //! Criterion benches: one GFI iteration on tables of 10², 10³, 10⁴, 10⁵ entries (1-d task with
-//! 12-d actions and 2-d task with 18-d actions, a cheap linear plant), and a 100k-trial RFI run
-//! with its performance evaluation. Run with `cargo bench -p gfi-core`.
+//! 12-d actions and 2-d task with 18-d actions, a cheap linear plant) for three configurations
+//! side by side — `ours` (`GfiConfig::default()`, with the local-linear source), `paper`
+//! (`GfiConfig::paper()`, which keeps goodness) and `before` (the paper's configuration with
+//! rank-only combinations, the default before the local-linear source: the groups without a
+//! prefix in earlier records) — and a 100k-trial RFI run with its performance evaluation. Run
+//! with `cargo bench -p gfi-core --bench iteration`.
 
 mod common;
 
@@ -11,8 +15,8 @@ use common::{Cheap, random_actions, region_1d, region_2d};
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use gfi_core::rng::stream;
 use gfi_core::{
-    ActionBounds, GfiConfig, Learner, LearnerConfig, Method, Penalty, Plant, Region, RfiConfig,
-    query,
+    ActionBounds, CombinationWeighting, GfiConfig, Learner, LearnerConfig, Method, Penalty, Plant,
+    Region, RfiConfig, query,
 };
 
 /// One GFI iteration on a table of (about) `size` entries, filled with random actions. Timed
@@ -27,9 +31,14 @@ use gfi_core::{
 /// quarter (a third at 10^2). (One clone per call of the routine made criterion plan its samples from
 /// the clone's cost, a few timed steps each at 10^5; a window proportional to the size timed a
 /// later stage of learning on larger tables.)
-fn sizes<const N: usize, const M: usize>(c: &mut Criterion, name: &str, region: Region) {
+fn sizes<const N: usize, const M: usize>(
+    c: &mut Criterion,
+    name: &str,
+    gfi: GfiConfig,
+    region: Region,
+) {
     let mut plant = Cheap::<N, M>;
-    let cfg = LearnerConfig::new(Method::Gfi(GfiConfig::default()), region, 1);
+    let cfg = LearnerConfig::new(Method::Gfi(gfi), region, 1);
     let mut l = Learner::<N, M>::new(cfg, plant.bounds()).unwrap();
     let mut rng = stream(99, "bench-fill", 0);
     let mut g = c.benchmark_group(name);
@@ -71,8 +80,13 @@ fn sizes<const N: usize, const M: usize>(c: &mut Criterion, name: &str, region: 
 }
 
 fn gfi_iteration(c: &mut Criterion) {
-    sizes::<1, 12>(c, "gfi_iteration_1d_m12", region_1d());
-    sizes::<2, 18>(c, "gfi_iteration_2d_m18", region_2d());
+    let before = GfiConfig { weighting: CombinationWeighting::PenaltyRank, ..GfiConfig::paper() };
+    for (tag, gfi) in
+        [("ours", GfiConfig::default()), ("paper", GfiConfig::paper()), ("before", before)]
+    {
+        sizes::<1, 12>(c, &format!("{tag}_gfi_iteration_1d_m12"), gfi.clone(), region_1d());
+        sizes::<2, 18>(c, &format!("{tag}_gfi_iteration_2d_m18"), gfi, region_2d());
+    }
 }
 
 fn rfi_100k(c: &mut Criterion) {

@@ -548,6 +548,103 @@ impl<const D: usize> KdForest<D> {
         best
     }
 
+    /// [`KdForest::k_nearest`] best-first over all trees at once, stopping after `budget`
+    /// leaves (as the budgeted [`KdForest::nearest`]): the `k` nearest points seen, exact
+    /// whenever the search ends before the budget (always when the trees hold at most
+    /// `budget` leaves together). Leaves are scanned through their screens against the k-th
+    /// distance so far.
+    pub fn k_nearest_budgeted(
+        &self,
+        q: &[f64; D],
+        k: usize,
+        skip: u32,
+        budget: usize,
+        heap: &mut SearchScratch,
+        out: &mut Vec<(f64, u32)>,
+    ) {
+        out.clear();
+        if k == 0 {
+            return;
+        }
+        let take = |out: &mut Vec<(f64, u32)>, it: &Item<D>| {
+            if it.id != skip {
+                insert_ranked(out, k, (dist2(&it.p, q).sqrt(), it.id));
+            }
+        };
+        for it in &self.buffer {
+            take(out, it);
+        }
+        let limit =
+            |out: &Vec<(f64, u32)>| if out.len() == k { out[k - 1].0 } else { f64::INFINITY };
+        let mut lim2 = limit(out) * limit(out);
+        heap.items.clear();
+        for (l, level) in self.levels.iter().enumerate() {
+            if let Some(root) = level.nodes.first() {
+                let bound2 = box_dist2(q, &root.lo, &root.hi);
+                if bound2 <= lim2 {
+                    heap.push((bound2, l as u32, 0));
+                }
+            }
+        }
+        let mut leaves_left = budget.max(1);
+        while let Some((bound2, l, mut node)) = heap.pop() {
+            if bound2 > lim2 {
+                break;
+            }
+            let level = &self.levels[l as usize];
+            let top = &level.nodes[node as usize];
+            let mut gaps = box_gaps(q, &top.lo, &top.hi);
+            let mut here2 = gaps_dist2(&gaps);
+            if here2 > lim2 {
+                continue;
+            }
+            loop {
+                let sp = level.splits[node as usize];
+                if sp.left == NONE {
+                    let screen = &level.screens[sp.right as usize];
+                    let acc = screened(q, screen);
+                    let t = threshold(limit(out), screen);
+                    let start = screen.start as usize;
+                    let items = &level.items[start..start + screen.len as usize];
+                    for (it, &a) in items.iter().zip(&acc) {
+                        if a <= t {
+                            take(out, it);
+                        }
+                    }
+                    lim2 = limit(out) * limit(out);
+                    leaves_left -= 1;
+                    break;
+                }
+                let a = sp.axis as usize;
+                let g = gaps[a];
+                let (gl, gr) = (q[a] - sp.left_hi, sp.right_lo - q[a]);
+                let gl = if gl > g { gl } else { g };
+                let gr = if gr > g { gr } else { g };
+                let ((near, gn), (far, gf)) = if gl <= gr {
+                    ((sp.left, gl), (sp.right, gr))
+                } else {
+                    ((sp.right, gr), (sp.left, gl))
+                };
+                let g2 = g * g;
+                let bf2 = here2 + (gf * gf - g2) * (1.0 - 1e-12);
+                if bf2 <= lim2 {
+                    heap.push((bf2, l, far));
+                }
+                if gn > g {
+                    here2 += (gn * gn - g2) * (1.0 - 1e-12);
+                    if here2 > lim2 {
+                        break;
+                    }
+                }
+                gaps[a] = gn;
+                node = near;
+            }
+            if leaves_left == 0 {
+                break;
+            }
+        }
+    }
+
     /// The `k` points nearest to `q` other than `skip`, ordered by (distance, id), into `out`
     /// as (distance, id).
     pub fn k_nearest(&self, q: &[f64; D], k: usize, skip: u32, out: &mut Vec<(f64, u32)>) {
@@ -1176,6 +1273,18 @@ mod tests {
             let want: Vec<(f64, u32)> =
                 by_dist.iter().copied().filter(|x| x.1 != skip).take(k).collect();
             prop_assert_eq!(&out, &want);
+            // Budgeted: exact with room for every leaf; otherwise k real points, each no nearer
+            // than the exact i-th.
+            let mut sc = SearchScratch::default();
+            f.k_nearest_budgeted(&q, k, skip, levels_leaves.max(1), &mut sc, &mut out);
+            prop_assert_eq!(&out, &want);
+            f.k_nearest_budgeted(&q, k, skip, 1, &mut sc, &mut out);
+            prop_assert_eq!(out.len(), want.len());
+            for (i, x) in out.iter().enumerate() {
+                prop_assert!(x.1 != skip);
+                prop_assert_eq!(x.0.to_bits(), dist2(&pts[x.1 as usize].0, &q).sqrt().to_bits());
+                prop_assert!(x.0 >= want[i].0);
+            }
 
             let mut least: Vec<(f64, u32, f64)> = Vec::new();
             f.least_a_plus_distance(&q, 1.0, w, k, &mut least);

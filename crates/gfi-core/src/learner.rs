@@ -156,6 +156,9 @@ impl Default for GfiConfig {
         Self {
             local_candidates: 2,
             combination_candidates: 2,
+            // Goodness would not change our learner's numbers (docs/reproduction.md), so it
+            // is not kept.
+            weighting: CombinationWeighting::PenaltyRank,
             degenerate_tol: 0.0004,
             screen: ScreenConfig::scale_free(),
             local_linear: Some(LocalLinearConfig::default()),
@@ -166,16 +169,18 @@ impl Default for GfiConfig {
 }
 
 impl GfiConfig {
-    /// The paper's algorithm with the spec's defaults: 5 local modifications, 5 combinations,
-    /// the screen in absolute units (τ = 10, σ0 = 1, τ_e = 10, σ0_e = 1), one goal per
-    /// iteration, no local-linear source.
+    /// The paper's algorithm with the spec's defaults: 5 local modifications, 5 combinations
+    /// whose members are drawn by rank for the goal and by goodness (the paper's "'good'
+    /// samples" with "the 'best' points having a higher probability"), the screen in absolute
+    /// units (τ = 10, σ0 = 1, τ_e = 10, σ0_e = 1), one goal per iteration, no local-linear
+    /// source.
     pub fn paper() -> Self {
         Self {
             local_candidates: 5,
             local_sigma_fraction: 0.025,
             combination_candidates: 5,
             combination_pool: 32,
-            weighting: CombinationWeighting::PenaltyRank,
+            weighting: CombinationWeighting::RankAndGoodness,
             max_lambda: 10.0,
             degenerate_tol: 1.0,
             screen: ScreenConfig::default(),
@@ -1027,7 +1032,17 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         let (Some(r0), a0) = (anchor.result, anchor.action) else { return };
         let e0 = anchor.effort;
         let mut nbrs = std::mem::take(&mut self.neighbours);
-        self.table.nearest_actions(&a0, ll.neighbours, base as u32, &mut nbrs);
+        let search = self.screen().map(|s| s.action_search).unwrap_or_default();
+        let mut scratch = std::mem::take(&mut self.search_scratch);
+        self.table.nearest_actions(
+            &a0,
+            ll.neighbours,
+            base as u32,
+            search,
+            &mut scratch,
+            &mut nbrs,
+        );
+        self.search_scratch = scratch;
         let mut points = std::mem::take(&mut self.local_points);
         points.clear();
         for &(_, j) in &nbrs {

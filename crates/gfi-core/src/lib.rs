@@ -16,25 +16,47 @@
 //! ```
 //! use gfi_core::{ActionBounds, Learner, LearnerConfig, Method, GfiConfig, Outcome, Plant,
 //!                PlantFailure, Region, query};
-//! // A redundant linear plant: result = a0 + a1, effort = a0² + a1².
+//! // A redundant plant: result = a0 + a1 + a2, effort = a0² + a1² + a2².
 //! struct Sum;
-//! impl Plant<1, 2> for Sum {
+//! impl Plant<1, 3> for Sum {
 //!     fn bounds(&self) -> ActionBounds {
-//!         ActionBounds::uniform(2, -10.0, 10.0).expect("constant, valid bounds")
+//!         ActionBounds::uniform(3, -10.0, 10.0).expect("constant, valid bounds")
 //!     }
-//!     fn execute(&mut self, a: &[f64; 2]) -> Result<Outcome<1>, PlantFailure> {
-//!         Ok(Outcome { result: [a[0] + a[1]], effort: a[0] * a[0] + a[1] * a[1] })
+//!     fn execute(&mut self, a: &[f64; 3]) -> Result<Outcome<1>, PlantFailure> {
+//!         Ok(Outcome { result: [a.iter().sum()], effort: a.iter().map(|v| v * v).sum() })
+//!     }
+//!     // Optional, and worth having: the effort of an action before it is run (here a
+//!     // function of the action alone, as the throwers' sum of squared accelerations is).
+//!     fn predicted_effort(&self, a: &[f64; 3]) -> Option<f64> {
+//!         Some(a.iter().map(|v| v * v).sum())
+//!     }
+//!     // Optional too: its gradient (else finite differences of the prediction are used).
+//!     fn effort_gradient(&self, a: &[f64; 3]) -> Option<[f64; 3]> {
+//!         Some(a.map(|v| 2.0 * v))
 //!     }
 //! }
-//! let config = LearnerConfig::new(Method::Gfi(GfiConfig::default()),
-//!                                 Region::new(vec![0.0], vec![10.0]), 7);
-//! let mut learner = Learner::<1, 2>::new(config, Sum.bounds())?;
-//! learner.seed(&mut Sum, &[[1.0, 0.0], [2.0, 1.0]])?;
-//! learner.run(&mut Sum, 50)?;
-//! let best = query::best_entry(learner.table(), &[5.0], &learner.config().penalty)?;
-//! assert!(best.penalty.is_finite());
+//! // Our learner (GfiConfig::default()); GfiConfig::paper() is the paper's algorithm.
+//! let mut config = LearnerConfig::new(Method::Gfi(GfiConfig::default()),
+//!                                     Region::new(vec![0.0], vec![10.0]), 7);
+//! // The penalty weighs effort against error in the plant's units: here a unit of error is
+//! // worth 100 of effort, so reaching a goal is worth its effort.
+//! config.penalty.error_weight = 100.0;
+//! let mut learner = Learner::<1, 3>::new(config, Sum.bounds())?;
+//! learner.seed(&mut Sum, &[[1.0, 0.0, 0.0], [2.0, 1.0, 0.0]])?; // or seed_random
+//! learner.run(&mut Sum, 60)?;
+//! let best = query::best_entry(learner.table(), &[6.0], &learner.config().penalty)?;
+//! // The least effort for 6 is 12 (2 + 2 + 2); the table's answer is close to it.
+//! let entry = &learner.table().entries()[best.index];
+//! assert!(best.error < 0.5 && entry.effort < 20.0, "{best:?} {entry:?}");
 //! # Ok::<(), gfi_core::GfiError>(())
 //! ```
+//!
+//! What `predicted_effort` is worth: the screen scores a candidate's effort exactly instead of
+//! borrowing its nearest entry's, and the local-linear source descends the true effort. On the
+//! paper's rigid throwers (Table 2, 200 tries, 20 runs) hiding it made our learner 11–17 % worse
+//! (1.66 / 1.66 / 2.01 / 3.43 × Opt against 1.44 / 1.47 / 1.81 / 2.94) and the paper's
+//! configuration 20–27 % worse; the analytic gradient instead of finite differences changed our
+//! learner by under 2 % (`docs/reproduction.md`).
 //!
 //! Neighbour and penalty queries go through [`index::KdForest`], a dynamic k-d index that
 //! answers independently of its shape and allocates nothing per query; in 12–18 action

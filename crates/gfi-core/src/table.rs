@@ -177,20 +177,27 @@ impl<const N: usize, const M: usize> Table<N, M> {
     }
 
     /// The `k` successful entries nearest to `a` in scaled action space other than entry
-    /// `skip`, as (scaled distance, entry), ordered by (distance, entry), into `out`. Empty
-    /// when actions are not indexed (random fill-in).
+    /// `skip`, as (scaled distance, entry), ordered by (distance, entry), into `out`, searched
+    /// as `search` says (the budgeted search returns k near entries, exact on small tables).
+    /// Empty when actions are not indexed (random fill-in).
     pub(crate) fn nearest_actions(
         &self,
         a: &[f64; M],
         k: usize,
         skip: u32,
+        search: ActionSearch,
+        scratch: &mut SearchScratch,
         out: &mut Vec<(f64, u32)>,
     ) {
         if !self.index_actions {
             out.clear();
             return;
         }
-        self.action_index.k_nearest(&self.scaled(a), k, skip, out);
+        let q = self.scaled(a);
+        match search.leaves() {
+            None => self.action_index.k_nearest(&q, k, skip, out),
+            Some(b) => self.action_index.k_nearest_budgeted(&q, k, skip, b, scratch, out),
+        }
     }
 
     pub(crate) fn scaled(&self, a: &[f64; M]) -> [f64; M] {

@@ -74,6 +74,8 @@ pub struct Table2Config {
     pub seed_lateral_fractions: Vec<f64>,
     /// Lowest-penalty entries a bracketing lookup searches.
     pub bracket_pool: usize,
+    /// What the plants tell the learners about effort (for ablations; default: all of it).
+    pub plant_effort: PlantEffort,
     /// Learning-curve checkpoints (executions).
     pub checkpoints: Vec<u64>,
 }
@@ -95,6 +97,7 @@ impl Table2Config {
             seed_elbow_ratio: 0.0,
             seed_lateral_fractions: vec![0.4, 0.2, 0.8],
             bracket_pool: 32,
+            plant_effort: PlantEffort::Gradient,
             checkpoints: vec![10, 20, 50, 100, 200],
         }
     }
@@ -162,6 +165,40 @@ impl Table2Config {
                 .validate(n, m)?;
         }
         Ok(())
+    }
+}
+
+/// What a plant tells the learner about effort before executing an action.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum PlantEffort {
+    /// The predicted effort and its analytic gradient (the rigid throwers know both).
+    Gradient,
+    /// The predicted effort only (the local-linear source takes finite differences).
+    Prediction,
+    /// Nothing: the screen uses the nearest entry's effort and the local-linear source a
+    /// linear fit of the stored efforts.
+    None,
+}
+
+/// A plant with part of its effort model hidden ([`PlantEffort`]).
+#[derive(Debug, Clone)]
+pub(crate) struct Masked<P> {
+    inner: P,
+    effort: PlantEffort,
+}
+
+impl<const N: usize, const M: usize, P: Plant<N, M>> Plant<N, M> for Masked<P> {
+    fn bounds(&self) -> ActionBounds {
+        self.inner.bounds()
+    }
+    fn execute(&mut self, a: &[f64; M]) -> Result<gfi_core::Outcome<N>, gfi_core::PlantFailure> {
+        self.inner.execute(a)
+    }
+    fn predicted_effort(&self, a: &[f64; M]) -> Option<f64> {
+        (self.effort != PlantEffort::None).then(|| self.inner.predicted_effort(a)).flatten()
+    }
+    fn effort_gradient(&self, a: &[f64; M]) -> Option<[f64; M]> {
+        (self.effort == PlantEffort::Gradient).then(|| self.inner.effort_gradient(a)).flatten()
     }
 }
 
@@ -677,9 +714,10 @@ pub fn run_with_progress(
                     let grid = query::grid(&region, [101])?;
                     let opt = mean_opt(&t1, &grid)?;
                     let seeds = ramps::<12>(&cfg.seed_ramps, cfg.seed_elbow_ratio, false);
+                    let plant = Masked { inner: t1.clone(), effort: cfg.plant_effort };
                     let setup =
-                        RowSetup { index: i, plant: &t1, region, grid, seeds, waist: false };
-                    row::<1, 12, Thrower1d>(task, &setup, opt, cfg, progress)
+                        RowSetup { index: i, plant: &plant, region, grid, seeds, waist: false };
+                    row::<1, 12, _>(task, &setup, opt, cfg, progress)
                 })
                 .collect::<Result<Vec<Row>, ExperimentError>>()
         },
@@ -688,8 +726,9 @@ pub fn run_with_progress(
             let grid = query::grid(&region, [26, 13])?;
             let opt = mean_opt(&t2, &grid)?;
             let seeds = seeds_2d(cfg, &t2, region.upper[1] - region.lower[1])?;
-            let setup = RowSetup { index: 3, plant: &t2, region, grid, seeds, waist: true };
-            row::<2, 18, Thrower2d>("2d 2.5,1.2k", &setup, opt, cfg, progress)
+            let plant = Masked { inner: t2.clone(), effort: cfg.plant_effort };
+            let setup = RowSetup { index: 3, plant: &plant, region, grid, seeds, waist: true };
+            row::<2, 18, _>("2d 2.5,1.2k", &setup, opt, cfg, progress)
         },
     );
     let mut rows = one_d?;
