@@ -50,6 +50,10 @@ fn states() -> &'static [Vec<u8>] {
             let mut l = Learner::<1, 4>::new(cfg, Sum.bounds()).expect("valid config");
             l.seed(&mut Sum, &[[0.2, 0.0, 0.0, 0.0], [0.95, 0.0, 0.1, 0.0]]).expect("seeds");
             l.run(&mut Sum, 20).expect("run");
+            // The Moore state carries a pending ask/tell proposal.
+            if matches!(l.config().method, Method::Moore(_)) {
+                l.propose(&Sum).expect("propose");
+            }
             l.to_bytes().expect("encode")
         })
         .collect()

@@ -165,4 +165,32 @@ pub enum GfiError {
         /// Why it is refused.
         reason: &'static str,
     },
+    /// `record` got an id that was never proposed (or is newer than the pending one).
+    #[error("no proposal {id} (pending: {pending:?})")]
+    UnknownProposal {
+        /// The id given.
+        id: u64,
+        /// The pending proposal's id, if any.
+        pending: Option<u64>,
+    },
+    /// `record` got an id older than the pending proposal's that was never recorded.
+    #[error("proposal {id} is stale: proposal {pending} is pending")]
+    StaleProposal {
+        /// The id given.
+        id: u64,
+        /// The pending proposal's id.
+        pending: u64,
+    },
+    /// `record` got an id whose outcome is already stored.
+    #[error("proposal {id} is already recorded")]
+    AlreadyRecorded {
+        /// The id given.
+        id: u64,
+    },
+    /// An operation that executes its own trial was called while a proposal is pending.
+    #[error("proposal {id} is pending: record its outcome first")]
+    ProposalPending {
+        /// The pending proposal's id.
+        id: u64,
+    },
 }

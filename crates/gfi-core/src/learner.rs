@@ -8,7 +8,7 @@ use crate::goal::{GoalChoice, Region};
 use crate::index::SearchScratch;
 use crate::limits;
 use crate::local_linear::{self, EffortModel, LinearEffort, LocalLinearConfig};
-use crate::plant::{ActionBounds, Outcome, Plant};
+use crate::plant::{ActionBounds, Outcome, Plant, PlantFailure};
 use crate::query::{Penalty, Scored, affine_weights, best_entries};
 use crate::rng::{GfiRng, standard_normal, stream, uniform, weighted_index};
 use crate::screen::{RunningMedian, log_p_within};
@@ -524,6 +524,66 @@ pub struct Learner<const N: usize, const M: usize> {
     search_scratch: SearchScratch,
     neighbours: Vec<(f64, u32)>,
     local_points: Vec<([f64; M], [f64; N], f64)>,
+    /// The proposal waiting for its outcome (saved with the state).
+    pub(crate) pending: Option<Pending<N, M>>,
+}
+
+/// A trial proposed and not yet recorded: what [`Learner::propose`] returns.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Proposal<const N: usize, const M: usize> {
+    /// The id to pass to [`Learner::record`]: the number of executions the table will hold
+    /// once this one is recorded (seeds included).
+    pub id: u64,
+    /// The action to execute.
+    pub action: [f64; M],
+    /// The goal it aims at (random fill-in has none).
+    pub goal: Option<[f64; N]>,
+    /// How it was produced.
+    pub origin: Origin,
+    /// Its log probability of success, when screened.
+    pub log_p: Option<f64>,
+    /// Number of candidates screened.
+    pub candidates: usize,
+}
+
+/// The learner's record of a pending proposal: the proposal and the nearest stored action the
+/// screen found for it (reused for the sensitivity sample when the outcome arrives).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Pending<const N: usize, const M: usize> {
+    pub(crate) id: u64,
+    pub(crate) action: [f64; M],
+    pub(crate) origin: Origin,
+    pub(crate) goal: Option<[f64; N]>,
+    pub(crate) log_p: Option<f64>,
+    pub(crate) candidates: usize,
+    /// `Some(x)`: the screen's answer x; `None`: search when the outcome arrives.
+    pub(crate) nearest: Option<Option<(usize, f64)>>,
+}
+
+impl<const N: usize, const M: usize> Pending<N, M> {
+    fn public(&self) -> Proposal<N, M> {
+        Proposal {
+            id: self.id,
+            action: self.action,
+            goal: self.goal,
+            origin: self.origin,
+            log_p: self.log_p,
+            candidates: self.candidates,
+        }
+    }
+}
+
+/// A stand-in plant with no effort model, for [`Learner::propose_blind`] (never executed).
+struct NoModel<const N: usize, const M: usize>;
+
+impl<const N: usize, const M: usize> Plant<N, M> for NoModel<N, M> {
+    fn bounds(&self) -> ActionBounds {
+        // Not consulted by a proposal; any valid bounds will do.
+        ActionBounds::zeros(M)
+    }
+    fn execute(&mut self, _a: &[f64; M]) -> Result<Outcome<N>, PlantFailure> {
+        Err(PlantFailure { reason: "no plant: the caller executes its proposals".into() })
+    }
 }
 
 /// The plant's predicted effort around an anchor, in scaled action steps δ (a = a₀ + h ⊙ δ
@@ -612,6 +672,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             search_scratch: SearchScratch::default(),
             neighbours: Vec::new(),
             local_points: Vec::new(),
+            pending: None,
         })
     }
 
@@ -720,22 +781,33 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         Ok(())
     }
 
-    /// Executes `action` and stores the trial. `nearest` is the action's nearest stored entry
-    /// when the screen has already found it (`None`: search here).
-    #[allow(clippy::too_many_arguments)] // private; the arguments are the StepReport's fields
-    fn execute<P: Plant<N, M>>(
+    /// Executes a seed action and stores the trial.
+    fn execute_seed<P: Plant<N, M>>(
         &mut self,
         plant: &mut P,
         action: [f64; M],
-        origin: Origin,
-        goal: Option<[f64; N]>,
-        log_p: Option<f64>,
-        candidates: usize,
-        nearest: Option<Option<(usize, f64)>>,
     ) -> Result<StepReport<N, M>, GfiError> {
         // Checked before the plant runs, so no trial is executed that cannot be stored.
         limits::at_most("table entries", self.table.len() + 1, limits::MAX_ENTRIES)?;
-        let outcome = match plant.execute(&action) {
+        let p = Pending {
+            id: self.iteration + 1,
+            action,
+            origin: Origin::Seed,
+            goal: None,
+            log_p: None,
+            candidates: 0,
+            nearest: None,
+        };
+        let outcome = plant.execute(&action);
+        self.store(&p, outcome)
+    }
+
+    /// Checks an outcome as a plant reported it: a failure is stored as one; NaN or infinite
+    /// results or efforts and negative efforts are errors (a plant bug, not a failure).
+    fn check_outcome(
+        outcome: Result<Outcome<N>, PlantFailure>,
+    ) -> Result<Option<Outcome<N>>, GfiError> {
+        match outcome {
             Ok(o) => {
                 if let Some(i) = o.result.iter().position(|v| !v.is_finite()) {
                     return Err(GfiError::NonFiniteOutcome {
@@ -755,14 +827,24 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                 if o.effort < 0.0 {
                     return Err(GfiError::NegativeEffort { value: o.effort });
                 }
-                Some(o)
+                Ok(Some(o))
             }
-            Err(_) => None,
-        };
+            Err(_) => Ok(None),
+        }
+    }
+
+    /// Stores the outcome of the trial `p` (the second half of an iteration).
+    fn store(
+        &mut self,
+        p: &Pending<N, M>,
+        outcome: Result<Outcome<N>, PlantFailure>,
+    ) -> Result<StepReport<N, M>, GfiError> {
+        let outcome = Self::check_outcome(outcome)?;
+        let action = p.action;
         if let Some(o) = &outcome {
             // Sensitivities against the nearest stored action, before this entry is added.
             let search = self.screen().map(|s| s.action_search).unwrap_or_default();
-            let nearest = match nearest {
+            let nearest = match p.nearest {
                 Some(known) => known,
                 None => self.table.nearest_action(&action, search, &mut self.search_scratch),
             };
@@ -775,8 +857,6 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                 }
                 self.sensitivity[N].push((o.effort - self.table.entries()[j].effort).abs() / d);
             }
-        }
-        if let Some(o) = &outcome {
             self.effort_median.push(o.effort);
         }
         let entry = Entry {
@@ -785,17 +865,17 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             effort: outcome.map(|o| o.effort).unwrap_or(f64::INFINITY),
             goodness: 0.0,
             in_range: outcome.is_some_and(|o| self.config.region.contains(&o.result)),
-            origin,
+            origin: p.origin,
         };
         self.table.push(entry);
         self.iteration += 1;
         Ok(StepReport {
             iteration: self.iteration,
-            goal,
+            goal: p.goal,
             action,
-            origin,
-            log_p,
-            candidates,
+            origin: p.origin,
+            log_p: p.log_p,
+            candidates: p.candidates,
             outcome,
         })
     }
@@ -810,8 +890,13 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         for a in actions {
             self.check_action(a)?;
         }
+        if self.pending.is_some() {
+            return Err(GfiError::ProposalPending {
+                id: self.pending.as_ref().map_or(0, |p| p.id),
+            });
+        }
         for a in actions {
-            self.execute(plant, *a, Origin::Seed, None, None, 0, None)?;
+            self.execute_seed(plant, *a)?;
         }
         Ok(())
     }
@@ -821,28 +906,110 @@ impl<const N: usize, const M: usize> Learner<N, M> {
     /// without a teacher. They count as iterations and are stored as seeds.
     pub fn seed_random<P: Plant<N, M>>(&mut self, plant: &mut P, n: usize) -> Result<(), GfiError> {
         limits::at_most("random seeds", self.table.len().saturating_add(n), limits::MAX_ENTRIES)?;
+        if let Some(p) = &self.pending {
+            return Err(GfiError::ProposalPending { id: p.id });
+        }
         for _ in 0..n {
             let a: [f64; M] = std::array::from_fn(|i| {
                 uniform(&mut self.rng, self.bounds.lower()[i], self.bounds.upper()[i])
             });
-            self.execute(plant, a, Origin::Seed, None, None, 0, None)?;
+            self.execute_seed(plant, a)?;
         }
         Ok(())
     }
 
     /// One iteration of the configured learner: choose a goal, generate and screen
-    /// candidates, execute the best one, store the result (the paper's steps 2–6).
+    /// candidates, execute the best one, store the result (the paper's steps 2–6). The same
+    /// as [`Learner::propose`], executing the proposal on `plant`, and [`Learner::record`].
     pub fn step<P: Plant<N, M>>(&mut self, plant: &mut P) -> Result<StepReport<N, M>, GfiError> {
-        match &self.config.method {
+        let p = self.propose(plant)?;
+        let outcome = plant.execute(&p.action);
+        self.record(p.id, outcome)
+    }
+
+    /// The next trial, for a caller that executes it itself (ask/tell, as in pycma, pyribs or
+    /// Optuna): the action to run, with its goal, its origin and an id to give back to
+    /// [`Learner::record`] with the outcome. `model` supplies only the effort prediction and
+    /// its gradient, if it has them (its `execute` is not called); [`Learner::propose_blind`]
+    /// needs none. A proposal stays pending until it is recorded, and it is part of the saved
+    /// state: asking again returns the same proposal (so a crash between propose and record
+    /// neither loses nor duplicates a trial).
+    pub fn propose<P: Plant<N, M>>(&mut self, model: &P) -> Result<Proposal<N, M>, GfiError> {
+        if let Some(p) = &self.pending {
+            return Ok(p.public());
+        }
+        limits::at_most("table entries", self.table.len() + 1, limits::MAX_ENTRIES)?;
+        let pending = match &self.config.method {
             Method::Rfi(r) => {
                 let a: [f64; M] = std::array::from_fn(|i| {
                     uniform(&mut self.rng, r.sampling.lower()[i], r.sampling.upper()[i])
                 });
                 let mut a = a;
                 self.bounds.clip_checked(&mut a);
-                self.execute(plant, a, Origin::Random, None, None, 0, None)
+                Pending {
+                    id: self.iteration + 1,
+                    action: a,
+                    origin: Origin::Random,
+                    goal: None,
+                    log_p: None,
+                    candidates: 0,
+                    nearest: None,
+                }
             }
-            Method::Gfi(_) | Method::Moore(_) => self.guided_step(plant, None),
+            Method::Gfi(_) | Method::Moore(_) => self.guided_proposal(model, None)?,
+        };
+        let public = pending.public();
+        self.pending = Some(pending);
+        Ok(public)
+    }
+
+    /// [`Learner::propose`] for a caller with no effort model at all: the screen uses the
+    /// nearest entry's effort and the local-linear source a linear fit of the stored efforts.
+    pub fn propose_blind(&mut self) -> Result<Proposal<N, M>, GfiError> {
+        self.propose(&NoModel::<N, M>)
+    }
+
+    /// The proposal waiting for its outcome, if any.
+    pub fn pending(&self) -> Option<Proposal<N, M>> {
+        self.pending.as_ref().map(Pending::public)
+    }
+
+    /// Stores the outcome of proposal `id` (the plant's result and effort, or its failure,
+    /// which is stored as a failed entry). `UnknownProposal` for an id never proposed,
+    /// `StaleProposal` for an id older than the pending one, `AlreadyRecorded` for an id whose
+    /// outcome is stored; a NaN, infinite or negative outcome is an error and leaves the
+    /// proposal pending (record the failure instead, or retry the trial).
+    pub fn record(
+        &mut self,
+        id: u64,
+        outcome: Result<Outcome<N>, PlantFailure>,
+    ) -> Result<StepReport<N, M>, GfiError> {
+        let Some(p) = self.pending.take() else {
+            return Err(if id >= 1 && id <= self.iteration {
+                GfiError::AlreadyRecorded { id }
+            } else {
+                GfiError::UnknownProposal { id, pending: None }
+            });
+        };
+        if id != p.id {
+            let pending = p.id;
+            self.pending = Some(p);
+            return Err(if id < pending {
+                if id >= 1 && id <= self.iteration {
+                    GfiError::AlreadyRecorded { id }
+                } else {
+                    GfiError::StaleProposal { id, pending }
+                }
+            } else {
+                GfiError::UnknownProposal { id, pending: Some(pending) }
+            });
+        }
+        match self.store(&p, outcome) {
+            Ok(r) => Ok(r),
+            Err(e) => {
+                self.pending = Some(p);
+                Err(e)
+            }
         }
     }
 
@@ -875,7 +1042,13 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                 reason: "random fill-in takes no goal",
             });
         }
-        self.guided_step(plant, Some(goal))
+        if let Some(p) = &self.pending {
+            return Err(GfiError::ProposalPending { id: p.id });
+        }
+        limits::at_most("table entries", self.table.len() + 1, limits::MAX_ENTRIES)?;
+        let p = self.guided_proposal(plant, Some(goal))?;
+        let outcome = plant.execute(&p.action);
+        self.store(&p, outcome)
     }
 
     /// The goal of a guided iteration: one draw of the configured goal choice, or for GFI with
@@ -905,12 +1078,13 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         Ok(chosen)
     }
 
-    /// One GFI or Moore iteration towards `goal`, or towards the configured goal choice's.
-    fn guided_step<P: Plant<N, M>>(
+    /// The trial of a GFI or Moore iteration towards `goal`, or towards the configured goal
+    /// choice's (steps 2–5; `plant` is asked only for effort predictions).
+    fn guided_proposal<P: Plant<N, M>>(
         &mut self,
-        plant: &mut P,
+        plant: &P,
         goal: Option<[f64; N]>,
-    ) -> Result<StepReport<N, M>, GfiError> {
+    ) -> Result<Pending<N, M>, GfiError> {
         if self.table.successes() == 0 {
             return Err(GfiError::EmptyTable);
         }
@@ -1014,7 +1188,15 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         self.candidates = candidates;
         self.sens_scratch = sens;
         self.candidate_nearest = nearest;
-        self.execute(plant, action, origin, Some(goal), Some(log_p), count, Some(known))
+        Ok(Pending {
+            id: self.iteration + 1,
+            action,
+            origin,
+            goal: Some(goal),
+            log_p: Some(log_p),
+            candidates: count,
+            nearest: Some(known),
+        })
     }
 
     /// The local-linear candidates (see [`crate::local_linear`]): one per trust radius, from

@@ -46,6 +46,17 @@ struct EntryRecord {
 }
 
 #[derive(Serialize, Deserialize)]
+struct PendingRecord {
+    id: u64,
+    action: Vec<f64>,
+    origin: Origin,
+    goal: Option<Vec<f64>>,
+    log_p: Option<f64>,
+    candidates: u64,
+    nearest: Option<Option<(u64, f64)>>,
+}
+
+#[derive(Serialize, Deserialize)]
 struct Snapshot {
     task_dim: u32,
     action_dim: u32,
@@ -55,6 +66,7 @@ struct Snapshot {
     rng: RngState,
     sensitivity: Vec<RunningMedian>,
     entries: Vec<EntryRecord>,
+    pending: Option<PendingRecord>,
 }
 
 impl<const N: usize, const M: usize> Learner<N, M> {
@@ -80,6 +92,15 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                     origin: e.origin,
                 })
                 .collect(),
+            pending: self.pending.as_ref().map(|p| PendingRecord {
+                id: p.id,
+                action: p.action.to_vec(),
+                origin: p.origin,
+                goal: p.goal.map(|g| g.to_vec()),
+                log_p: p.log_p,
+                candidates: p.candidates as u64,
+                nearest: p.nearest.map(|n| n.map(|(j, d)| (j as u64, d))),
+            }),
         };
         let payload =
             postcard::to_allocvec(&snap).map_err(|e| GfiError::Decode { reason: e.to_string() })?;
@@ -179,6 +200,9 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             learner.table.push(entry);
         }
         learner.iteration = snap.iteration;
+        if let Some(p) = snap.pending {
+            learner.pending = Some(check_pending(p, &learner)?);
+        }
         learner.rng = snap.rng.restore();
         learner.sensitivity = snap.sensitivity;
         for m in &mut learner.sensitivity {
@@ -251,6 +275,62 @@ fn checked_payload(bytes: &[u8]) -> Result<&[u8], GfiError> {
         return Err(GfiError::ChecksumMismatch { stored, computed });
     }
     Ok(&bytes[HEADER..body_end])
+}
+
+/// The sense checks of a decoded pending proposal: the next id, a finite action inside the
+/// bounds, a finite goal, a known nearest entry with a result, a count within its limit.
+fn check_pending<const N: usize, const M: usize>(
+    p: PendingRecord,
+    learner: &Learner<N, M>,
+) -> Result<crate::learner::Pending<N, M>, GfiError> {
+    let bad = |reason: &str| GfiError::Decode { reason: format!("pending proposal: {reason}") };
+    if p.id != learner.iteration + 1 {
+        return Err(GfiError::IterationMismatch { iteration: p.id, entries: learner.iteration });
+    }
+    let action: [f64; M] = p.action.try_into().map_err(|_| bad("action of the wrong length"))?;
+    if action.iter().any(|v| !v.is_finite()) || !learner.bounds.contains(&action) {
+        return Err(bad("action not finite or outside the bounds"));
+    }
+    let goal = match p.goal {
+        Some(g) => {
+            let g: [f64; N] = g.try_into().map_err(|_| bad("goal of the wrong length"))?;
+            if g.iter().any(|v| !v.is_finite()) {
+                return Err(bad("goal not finite"));
+            }
+            Some(g)
+        }
+        None => None,
+    };
+    if p.log_p.is_some_and(|l| l.is_nan() || l > 0.0) {
+        return Err(bad("log probability NaN or above 0"));
+    }
+    if p.candidates > limits::MAX_CANDIDATES as u64 {
+        return Err(bad("candidate count beyond its limit"));
+    }
+    let entries = learner.table.entries();
+    let nearest = match p.nearest {
+        Some(Some((j, d))) => {
+            let ok = (j as usize) < entries.len()
+                && entries[j as usize].result.is_some()
+                && d.is_finite()
+                && d >= 0.0;
+            if !ok {
+                return Err(bad("nearest entry unknown, failed, or at a bad distance"));
+            }
+            Some(Some((j as usize, d)))
+        }
+        Some(None) => Some(None),
+        None => None,
+    };
+    Ok(crate::learner::Pending {
+        id: p.id,
+        action,
+        origin: p.origin,
+        goal,
+        log_p: p.log_p,
+        candidates: p.candidates as usize,
+        nearest,
+    })
 }
 
 /// The sense checks of one decoded entry (see the module docs).
@@ -437,6 +517,31 @@ mod tests {
         assert!(matches!(e, GfiError::DimensionMismatch { .. }), "{e:?}");
         let e = refused(|s| s.config.region = Region::new(vec![f64::NAN], vec![1.0]));
         assert!(matches!(e, GfiError::NonFinite { .. }), "{e:?}");
+    }
+
+    #[test]
+    fn a_pending_proposal_is_checked_on_decoding() {
+        let mut l = valid();
+        let p = l.propose(&Sum).unwrap();
+        let bytes = l.to_bytes().unwrap();
+        assert_eq!(Learner::<1, 3>::from_bytes(&bytes).unwrap().pending(), Some(p));
+        let refused_pending = |edit: &dyn Fn(&mut PendingRecord)| {
+            let mut s = snapshot(&bytes);
+            edit(s.pending.as_mut().unwrap());
+            Learner::<1, 3>::from_bytes(&frame(&s)).expect_err("a crafted proposal was loaded")
+        };
+        assert!(matches!(refused_pending(&|p| p.id += 1), GfiError::IterationMismatch { .. }));
+        for e in [
+            refused_pending(&|p| p.action[0] = 7.0),
+            refused_pending(&|p| p.action[1] = f64::NAN),
+            refused_pending(&|p| p.action.push(0.0)),
+            refused_pending(&|p| p.goal = Some(vec![f64::INFINITY])),
+            refused_pending(&|p| p.log_p = Some(f64::NAN)),
+            refused_pending(&|p| p.nearest = Some(Some((9999, 0.1)))),
+            refused_pending(&|p| p.candidates = u64::MAX),
+        ] {
+            assert!(matches!(e, GfiError::Decode { .. }), "{e:?}");
+        }
     }
 
     #[test]

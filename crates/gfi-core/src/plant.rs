@@ -84,6 +84,12 @@ impl ActionBounds {
         Ok(Self { lower, upper })
     }
 
+    /// [0, 0] in each of max(m, 1) components: valid by construction (for stand-ins whose
+    /// bounds nothing reads).
+    pub(crate) fn zeros(m: usize) -> Self {
+        Self { lower: vec![0.0; m.max(1)], upper: vec![0.0; m.max(1)] }
+    }
+
     /// The same interval [lo, hi] for all `m` components (errors as [`ActionBounds::new`]).
     pub fn uniform(m: usize, lo: f64, hi: f64) -> Result<Self, GfiError> {
         Self::new(vec![lo; m], vec![hi; m])

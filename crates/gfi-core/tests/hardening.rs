@@ -209,6 +209,10 @@ fn valid_states() -> Vec<Vec<u8>> {
         let mut p = plant.clone();
         l.seed(&mut p, &[[0.5, 0.0, 0.0, 0.0], [0.0, 0.7, 0.1, 0.0]]).unwrap();
         l.run(&mut p, 25).unwrap();
+        // One state with a pending proposal of ask/tell learning, one without.
+        if out.len() == 1 {
+            l.propose(&plant).unwrap();
+        }
         out.push(l.to_bytes().unwrap());
     }
     out
