@@ -246,6 +246,10 @@ impl SagProblem {
                 let residual = r.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
                 let mut theta = [0.0; N];
                 theta.copy_from_slice(x.as_slice());
+                // The held angle is the clamp's exactly (the LU step moves it by rounding).
+                for t in theta.iter_mut().take(first) {
+                    *t = self.clamp_angle;
+                }
                 return Ok(Sag { theta, stats, residual });
             }
             stats.wasted_iterations += used;
@@ -303,6 +307,9 @@ impl SagProblem {
                 let mut r = vec![0.0; n];
                 self.residual_into(1.0, &x, &mut r);
                 let residual = r.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+                for t in x.iter_mut().take(first) {
+                    *t = self.clamp_angle;
+                }
                 return Ok(DenseSag { theta: x, stats, residual });
             }
             stats.wasted_iterations += used;

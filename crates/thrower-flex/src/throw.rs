@@ -255,6 +255,8 @@ pub struct ThrowStats {
     pub rejected: u64,
     /// Event-function evaluations that needed new work (cache misses).
     pub event_evals: u64,
+    /// Times the integrator's stiffness test fired (in [`StiffnessMode::Warn`]).
+    pub stiffness_warnings: u64,
     /// Integration phases (solves).
     pub phases: u32,
 }
@@ -1095,5 +1097,6 @@ fn add_stats(total: &mut ThrowStats, s: &gfi_ode::Stats) {
     total.rhs_evals += s.rhs_evals;
     total.accepted += s.naccpt;
     total.rejected += s.nrejct;
+    total.stiffness_warnings += s.stiffness_warnings;
     total.phases += 1;
 }
