@@ -62,10 +62,15 @@ fn main() {
         // Sorted so that each solve warm-starts from a near neighbour.
         goals.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
         let sols = optimum_curve(&t, &goals, &[], &cfg).expect("optimum");
-        let entries: Vec<([f64; 2], f64)> =
-            goals.iter().zip(&sols).filter_map(|(g, s)| s.as_ref().map(|s| (*g, s.effort))).collect();
+        let entries: Vec<([f64; 2], f64)> = goals
+            .iter()
+            .zip(&sols)
+            .filter_map(|(g, s)| s.as_ref().map(|s| (*g, s.effort)))
+            .collect();
         random_scores.push(score(&entries, &grid) / opt);
     }
     let mean = random_scores.iter().sum::<f64>() / random_scores.len() as f64;
-    println!("Opt {opt:.2}; oracle (a), 200 exact optimal tries at random goals: {mean:.3} × Opt (mean of {runs}); oracle (b), greedy on the worst grid goals: {greedy_score:.3} × Opt");
+    println!(
+        "Opt {opt:.2}; oracle (a), 200 exact optimal tries at random goals: {mean:.3} × Opt (mean of {runs}); oracle (b), greedy on the worst grid goals: {greedy_score:.3} × Opt"
+    );
 }

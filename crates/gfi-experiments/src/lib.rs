@@ -6,12 +6,15 @@
 //! - [`report`]: the JSON results file and the Markdown report beside the paper's numbers.
 //! - [`plots`]: learning curves, effort against distance, action profiles (PNG and SVG).
 //! - [`single`]: one learner on one task: run, resume, evaluate (the `gfi` tool's commands).
+//! - [`runner`]: what every experiment shares (parallel bit-reproducible jobs, progress, the
+//!   worker pool, the output directory).
 //! - [`persist`]: crash-safe files for learner checkpoints.
 
 mod error;
 pub mod persist;
 pub mod plots;
 pub mod report;
+pub mod runner;
 pub mod single;
 pub mod table2;
 

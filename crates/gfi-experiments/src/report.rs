@@ -7,7 +7,6 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use crate::error::ExperimentError;
-use crate::persist::write_atomic;
 use crate::table2::{Cell, PAPER, Row, Scoring, Table2};
 
 fn cell(c: &Cell) -> String {
@@ -196,21 +195,16 @@ pub fn markdown(t: &Table2, revision: &str, wall_seconds: f64) -> String {
 }
 
 /// Writes `results.json`, the figures (PNG and SVG) and `report.md` into `dir` (created if
-/// missing), each atomically, the report last. Callers that learn first should check the
-/// directory with [`crate::persist::prepare_output_dir`] before they start.
+/// missing), each atomically, the report last. Callers that learn first should prepare the
+/// directory with [`crate::runner::OutputDir::prepare`] before they start.
 pub fn write_outputs(
     t: &Table2,
     dir: &Path,
     revision: &str,
     wall_seconds: f64,
 ) -> Result<(), ExperimentError> {
-    std::fs::create_dir_all(dir).map_err(|source| ExperimentError::Io {
-        op: "create directory",
-        path: dir.to_path_buf(),
-        source,
-    })?;
-    let json = serde_json::to_string_pretty(t).map_err(|e| ExperimentError::Json(e.to_string()))?;
-    write_atomic(&dir.join("results.json"), json.as_bytes())?;
+    let out = crate::runner::OutputDir::prepare(dir)?;
+    out.write_json("results.json", t)?;
     crate::plots::write_plots(t, dir)?;
-    write_atomic(&dir.join("report.md"), markdown(t, revision, wall_seconds).as_bytes())
+    out.write_text("report.md", &markdown(t, revision, wall_seconds))
 }

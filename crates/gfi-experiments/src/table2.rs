@@ -628,16 +628,14 @@ fn row<const N: usize, const A: usize, P: Plant<N, A> + Clone + Sync>(
     rfi_checks.sort_unstable();
     let jobs: Vec<(Learners, usize)> =
         Learners::ALL.into_iter().flat_map(|w| (0..cfg.runs).map(move |r| (w, r))).collect();
-    let results: Vec<Result<Run, ExperimentError>> = jobs
-        .par_iter()
-        .map(|&(w, r)| {
+    let flat = crate::runner::par_map(
+        &jobs,
+        |_, &(w, r)| {
             let checks = if let Learners::Rfi = w { &rfi_checks } else { &checkpoints };
-            let out = setup.run_one(w, cfg, stream_of(setup.index, w, r), checks, r == 0);
-            progress();
-            out
-        })
-        .collect();
-    let flat: Vec<Run> = results.into_iter().collect::<Result<_, _>>()?;
+            setup.run_one(w, cfg, stream_of(setup.index, w, r), checks, r == 0)
+        },
+        progress,
+    )?;
     let runs: Vec<(Learners, Vec<Run>)> =
         Learners::ALL.iter().zip(flat.chunks(cfg.runs)).map(|(l, r)| (*l, r.to_vec())).collect();
     let mut plant = setup.plant.clone();

@@ -14,10 +14,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use clap::{Parser, Subcommand};
-use gfi_experiments::persist::prepare_output_dir;
 use gfi_experiments::single::{self, LearnerKind, RunOptions, Task};
 use gfi_experiments::table2::{self, Table2Config};
-use gfi_experiments::{ExperimentError, report};
+use gfi_experiments::{ExperimentError, report, runner};
 
 /// Exit status for a closed standard output.
 const EXIT_CLOSED_PIPE: u8 = 141;
@@ -261,21 +260,13 @@ fn table2_command(a: Table2Args) -> Result<(), Stop> {
             .map_err(|e| Stop::Failed(format!("cannot encode the configuration: {e}")))?;
         return say(&format!("{json}\n"));
     }
-    for p in prepare_output_dir(out)? {
+    let dir = runner::OutputDir::prepare(out)?;
+    for p in dir.removed_stale() {
         note(&format!("removed a stale temporary file of a killed run: {}", p.display()));
     }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads.unwrap_or(0))
-        .build()
-        .map_err(|e| Stop::Failed(format!("cannot start {threads:?} worker threads: {e}")))?;
     let start = Instant::now();
-    // Drawn on stderr, and hidden by indicatif when stderr is not a terminal.
-    let bar = indicatif::ProgressBar::new(table2::job_count(&cfg));
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} learner runs [{elapsed}]")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
-    let result = pool.install(|| table2::run_with_progress(&cfg, &|| bar.inc(1)));
+    let bar = runner::progress_bar(table2::job_count(&cfg), "learner runs");
+    let result = runner::in_pool(threads, || table2::run_with_progress(&cfg, &|| bar.inc(1)))?;
     bar.finish_and_clear();
     let table = result?;
     let wall = start.elapsed().as_secs_f64();
