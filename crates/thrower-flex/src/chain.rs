@@ -603,3 +603,59 @@ impl<const N: usize> Chain<N> {
         Ok(out)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::{DMatrix, DVector, SMatrix};
+
+    use super::{cholesky_in_place, cholesky_solve};
+
+    /// A deterministic SPD matrix: BᵀB + I from a fixed pseudo-random B.
+    fn spd<const N: usize>(seed: u64) -> SMatrix<f64, N, N> {
+        let mut s = seed;
+        let b = SMatrix::<f64, N, N>::from_fn(|_, _| {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        });
+        b.transpose() * b + SMatrix::<f64, N, N>::identity()
+    }
+
+    fn check<const N: usize>(seed: u64) {
+        let a = spd::<N>(seed);
+        let rhs: [f64; N] = std::array::from_fn(|i| 1.0 + i as f64 * 0.37);
+        for first in [0, 1] {
+            // Ours on the block [first, N).
+            let mut f = a;
+            assert!(cholesky_in_place(&mut f, first));
+            let mut x = rhs;
+            cholesky_solve(&f, &mut x, first);
+            // nalgebra's Cholesky on the same block.
+            let m = N - first;
+            let block = DMatrix::from_fn(m, m, |i, j| a[(i + first, j + first)]);
+            let b = DVector::from_fn(m, |i, _| rhs[i + first]);
+            let want = block.cholesky().expect("SPD").solve(&b);
+            for i in 0..m {
+                assert!(
+                    (x[i + first] - want[i]).abs() <= 1e-13 * want[i].abs().max(1.0),
+                    "N = {N}, first = {first}"
+                );
+            }
+        }
+        // Not positive definite: refused.
+        let mut bad = a;
+        bad[(N - 1, N - 1)] = -1.0;
+        assert!(!cholesky_in_place(&mut bad, 0));
+        let mut nan = a;
+        nan[(0, 0)] = f64::NAN;
+        assert!(!cholesky_in_place(&mut nan, 0));
+    }
+
+    #[test]
+    fn the_ldlt_solve_is_nalgebras_cholesky_solve() {
+        for seed in 0..20 {
+            check::<3>(seed);
+            check::<5>(seed);
+            check::<8>(seed);
+        }
+    }
+}

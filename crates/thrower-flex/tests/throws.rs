@@ -504,6 +504,35 @@ fn bad_physics_is_a_typed_error() {
     }
 }
 
+/// A clamp whose acceleration blows up at t = 0.3 s (a diverging drive).
+struct Exploding(thrower_flex::BaseState);
+
+impl BaseMotion for Exploding {
+    fn state(&self, t: f64) -> thrower_flex::BaseState {
+        let mut s = self.0;
+        let d = 0.3 - t;
+        s.a = [50.0 / (d * d), 0.0];
+        s
+    }
+}
+
+#[test]
+fn a_diverging_integration_is_a_typed_error() {
+    let t = thrower(FlexConfig::default());
+    let base = Exploding(t.base().state(-1.0));
+    match t.simulate_on(&base, t.initial_state(), 0.0, 1.0) {
+        Err(FlexError::Integration { source, .. }) => assert!(matches!(
+            source,
+            gfi_ode::OdeError::StepSizeTooSmall { .. }
+                | gfi_ode::OdeError::NonFiniteErrorNorm { .. }
+                | gfi_ode::OdeError::TooManySteps { .. }
+                | gfi_ode::OdeError::Stiff { .. }
+        )),
+        // Or the ball is flung off first and the stick then fails in flight: still typed.
+        other => panic!("{other:?}"),
+    }
+}
+
 #[test]
 fn a_clamp_at_rest_keeps_the_ball() {
     let t = thrower(FlexConfig::default());
