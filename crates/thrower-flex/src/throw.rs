@@ -769,10 +769,10 @@ impl<const N: usize> FlexThrower<N> {
         check_action(action)?;
         let schedule = self.base.schedule_mut();
         schedule.set_setpoints(action)?;
-        let clipped = schedule
-            .enforce_limits_counted(&self.limits, self.config.limit_policy)
-            .map_err(limit_error)?;
+        let limited = schedule.enforce_limits_counted(&self.limits, self.config.limit_policy);
+        // Keep the prepared clamp motion in step with the schedule, also for a refused command.
         self.base.refresh();
+        let clipped = limited.map_err(limit_error)?;
         let effort = self.base.schedule().discrete_effort();
         let mut shape = Vec::new();
         let span = (self.base.span().0, self.base.span().0 + self.config.horizon);
