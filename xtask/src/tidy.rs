@@ -177,4 +177,13 @@ mod tests {
         }
         assert!(checked > 2000, "only {checked} numbers checked");
     }
+
+    /// The protocol's specification shows the example plant the tests run, as it is.
+    #[test]
+    fn the_plant_protocol_doc_shows_the_tested_example() {
+        let root = workspace_root();
+        let doc = fs::read_to_string(root.join("docs/plant-protocol.md")).unwrap();
+        let code = fs::read_to_string(root.join("examples/plant-protocol/toy_plant.py")).unwrap();
+        assert!(doc.contains(&code), "docs/plant-protocol.md does not show toy_plant.py verbatim");
+    }
 }

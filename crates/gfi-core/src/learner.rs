@@ -910,12 +910,44 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             return Err(GfiError::ProposalPending { id: p.id });
         }
         for _ in 0..n {
-            let a: [f64; M] = std::array::from_fn(|i| {
-                uniform(&mut self.rng, self.bounds.lower()[i], self.bounds.upper()[i])
-            });
+            let a = self.uniform_action();
             self.execute_seed(plant, a)?;
         }
         Ok(())
+    }
+
+    /// An action drawn uniformly over the bounds from the learner's random stream (what
+    /// [`Learner::seed_random`] executes), for a caller that runs its seeds itself and records
+    /// them with [`Learner::record_seed`].
+    pub fn uniform_action(&mut self) -> [f64; M] {
+        std::array::from_fn(|i| {
+            uniform(&mut self.rng, self.bounds.lower()[i], self.bounds.upper()[i])
+        })
+    }
+
+    /// Stores a seed that the caller executed itself (ask/tell for teacher actions): the
+    /// action must be inside the bounds, no proposal may be pending, and the outcome is
+    /// checked as [`Learner::record`] checks it.
+    pub fn record_seed(
+        &mut self,
+        action: [f64; M],
+        outcome: Result<Outcome<N>, PlantFailure>,
+    ) -> Result<StepReport<N, M>, GfiError> {
+        self.check_action(&action)?;
+        if let Some(p) = &self.pending {
+            return Err(GfiError::ProposalPending { id: p.id });
+        }
+        limits::at_most("table entries", self.table.len() + 1, limits::MAX_ENTRIES)?;
+        let p = Pending {
+            id: self.iteration + 1,
+            action,
+            origin: Origin::Seed,
+            goal: None,
+            log_p: None,
+            candidates: 0,
+            nearest: None,
+        };
+        self.store(&p, outcome)
     }
 
     /// One iteration of the configured learner: choose a goal, generate and screen

@@ -57,6 +57,58 @@ pub enum ExperimentError {
         /// Action dimension in the file.
         action_dim: usize,
     },
+    /// A plant process could not be started.
+    #[error("cannot start the plant `{program}`: {source}")]
+    PlantStart {
+        /// The program.
+        program: String,
+        /// The operating system's error.
+        source: std::io::Error,
+    },
+    /// The plant's hello is not acceptable.
+    #[error("plant hello refused: {reason}")]
+    PlantHello {
+        /// Why.
+        reason: String,
+    },
+    /// The plant process ended (or closed its output) before answering.
+    #[error("the plant exited or closed its output ({status})")]
+    PlantExited {
+        /// Its exit status, as far as known.
+        status: String,
+    },
+    /// The plant did not answer within the per-trial timeout (it was killed).
+    #[error("the plant did not answer trial {id:?} within {seconds} s (killed)")]
+    PlantTimeout {
+        /// The trial's id (`None`: the hello).
+        id: Option<u64>,
+        /// The timeout.
+        seconds: f64,
+    },
+    /// The plant printed a line that is not a valid message.
+    #[error("the plant printed garbage ({reason}): {line:?}")]
+    PlantGarbage {
+        /// The line (its first 200 characters).
+        line: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// The plant answered another trial's id.
+    #[error("the plant answered trial {got}, expected {expected}")]
+    PlantWrongId {
+        /// The trial asked.
+        expected: u64,
+        /// The id in the answer.
+        got: u64,
+    },
+    /// The plant reported a result or effort that is not a finite (non-negative) number.
+    #[error("the plant reported a non-finite or negative {what} for trial {id}")]
+    PlantNonFinite {
+        /// The trial.
+        id: u64,
+        /// "result" or "effort".
+        what: &'static str,
+    },
     /// A figure could not be drawn.
     #[error("plot: {0}")]
     Plot(String),

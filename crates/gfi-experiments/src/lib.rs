@@ -8,11 +8,13 @@
 //! - [`single`]: one learner on one task: run, resume, evaluate (the `gfi` tool's commands).
 //! - [`runner`]: what every experiment shares (parallel bit-reproducible jobs, progress, the
 //!   worker pool, the output directory).
+//! - [`protocol`]: plants in other processes, speaking JSON lines (`docs/plant-protocol.md`).
 //! - [`persist`]: crash-safe files for learner checkpoints.
 
 mod error;
 pub mod persist;
 pub mod plots;
+pub mod protocol;
 pub mod report;
 pub mod runner;
 pub mod single;

@@ -213,7 +213,7 @@ fn check_counts(trials: u64, checkpoint_every: u64, least: u64) -> Result<(), Ex
 }
 
 /// The directory a state file goes in (`.` for a bare name).
-fn parent_dir(path: &Path) -> PathBuf {
+pub(crate) fn parent_dir(path: &Path) -> PathBuf {
     match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),

@@ -16,7 +16,7 @@ use std::time::Instant;
 use clap::{Parser, Subcommand};
 use gfi_experiments::single::{self, LearnerKind, RunOptions, Task};
 use gfi_experiments::table2::{self, Table2Config};
-use gfi_experiments::{ExperimentError, report, runner};
+use gfi_experiments::{ExperimentError, protocol, report, runner};
 
 /// Exit status for a closed standard output.
 const EXIT_CLOSED_PIPE: u8 = 141;
@@ -159,6 +159,38 @@ enum Command {
         #[arg(long, default_value_t = 50, value_parser = non_negative_integer, allow_negative_numbers = true)]
         checkpoint_every: u64,
         /// Replace an existing file at --out.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Learn on a plant in another process that speaks the plant protocol (JSON lines on its
+    /// standard input and output; docs/plant-protocol.md). The state is saved after every
+    /// trial; run the same command again to resume it.
+    Plant {
+        /// The plant's program (for example python3).
+        #[arg(long)]
+        command: String,
+        /// An argument for the program (repeat for more).
+        #[arg(long = "arg", allow_hyphen_values = true)]
+        args: Vec<String>,
+        /// Executions in all, seeds included.
+        #[arg(long, value_parser = non_negative_integer, allow_negative_numbers = true)]
+        trials: u64,
+        /// Output directory (the state goes to DIR/learner.gfi; resumed when it exists).
+        #[arg(long, default_value = "target/gfi-plant")]
+        out: PathBuf,
+        /// Learner: gfi (ours), gfi-paper, gfi-paper-are, rfi or moore (new runs only).
+        #[arg(long, value_parser = parse_learner, default_value = "gfi")]
+        learner: LearnerKind,
+        /// Master seed (new runs only).
+        #[arg(long, default_value_t = 1, value_parser = non_negative_integer, allow_negative_numbers = true)]
+        seed: u64,
+        /// Seconds to wait for each answer of the plant before it is killed.
+        #[arg(long, default_value_t = 30.0, value_parser = number, allow_negative_numbers = true)]
+        timeout: f64,
+        /// Uniform random seeds when the plant names no teacher actions.
+        #[arg(long, default_value_t = 3, value_parser = count, allow_negative_numbers = true)]
+        random_seeds: usize,
+        /// Start over, replacing an existing state in DIR.
         #[arg(long)]
         force: bool,
     },
@@ -322,6 +354,48 @@ fn run(command: Command) -> Result<(), Stop> {
             print_summary(&single::resume(&state, out.as_deref(), trials, checkpoint_every, force)?)
         }
         Command::Evaluate { state } => print_summary(&single::evaluate(&state)?),
+        Command::Plant {
+            command,
+            args,
+            trials,
+            out,
+            learner,
+            seed,
+            timeout,
+            random_seeds,
+            force,
+        } => {
+            if !(timeout > 0.0 && timeout <= 1e6) {
+                return Err(Stop::Failed(format!(
+                    "invalid timeout = {timeout}: must be in (0, 1e6] s"
+                )));
+            }
+            let state = out.join("learner.gfi");
+            let s = protocol::run(&protocol::PlantRun {
+                program: command,
+                args,
+                trials,
+                state: state.clone(),
+                learner,
+                seed,
+                timeout: std::time::Duration::from_secs_f64(timeout),
+                random_seeds,
+                fresh: force,
+            })?;
+            if s.resumed {
+                note(&format!("resumed {}", state.display()));
+            }
+            say(&format!(
+                "{}: iterations {} performance {:.3} (error {:.3}, effort {:.3})\n",
+                s.name,
+                s.iterations,
+                s.performance.penalty,
+                s.performance.error,
+                s.performance.effort
+            ))?;
+            note(&format!("state saved to {}", state.display()));
+            Ok(())
+        }
     }
 }
 

@@ -1,0 +1,599 @@
+//! The external-plant protocol: a plant is a child process that speaks JSON lines on its
+//! standard input and output (`docs/plant-protocol.md` is the specification, with a Python
+//! example). A real robot's driver, a MuJoCo or Gazebo script or a lab's camera pipeline
+//! implements it in a few lines; [`ProtocolPlant`] is the learner's side.
+//!
+//! The plant speaks first, one hello line; then the learner sends one trial per line and the
+//! plant answers each with one line carrying the trial's id:
+//!
+//! ```text
+//! plant → {"protocol": 1, "task_dim": 1, "action_dim": 4, "action_lower": [...], ...}
+//! gfi   → {"id": 5, "action": [0.1, 0.2, 0.3, 0.4]}
+//! plant → {"id": 5, "result": [1234.5], "effort": 17.25}
+//! gfi   → {"id": 6, "action": [...]}
+//! plant → {"id": 6, "error": "the ball left the camera's view"}
+//! gfi   → {"shutdown": true}
+//! ```
+//!
+//! Everything the outside world can do wrong is a typed error, never a panic: a plant that
+//! exits or closes its output ([`ExperimentError::PlantExited`]), stays silent past the per-trial
+//! timeout ([`ExperimentError::PlantTimeout`], after which the child is killed), prints a line
+//! that is not a valid message ([`ExperimentError::PlantGarbage`]), answers another trial's id
+//! ([`ExperimentError::PlantWrongId`]), or reports a result or effort that is not a finite
+//! number ([`ExperimentError::PlantNonFinite`]). An answer with `"error"` is the plant's own
+//! failure (the ball never landed, a limit was hit): the trial is stored as a failed entry.
+//! [`drive`] runs a learner against a protocol plant with ask/tell, checkpointing the state
+//! atomically after every recorded trial, so nothing is lost when either side dies.
+
+use std::io::{BufRead, BufReader, Write};
+use std::path::Path;
+use std::process::{Child, ChildStdin, Command, Stdio};
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
+use std::time::Duration;
+
+use serde::{Deserialize, Serialize};
+
+use gfi_core::{ActionBounds, Learner, Outcome, Plant, PlantFailure, Region};
+
+use crate::error::ExperimentError;
+use crate::persist::save_learner;
+
+/// The protocol version this build speaks.
+pub const PROTOCOL_VERSION: u32 = 1;
+
+/// Longest line accepted from a plant (bytes); longer is garbage.
+const MAX_LINE: usize = 1 << 20;
+
+/// Units of the plant's quantities, as the hello states them (free text, for the reports).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub struct Units {
+    /// Unit of the task result (for example "mm").
+    #[serde(default)]
+    pub result: String,
+    /// Unit of the effort.
+    #[serde(default)]
+    pub effort: String,
+    /// Unit of the action components.
+    #[serde(default)]
+    pub action: String,
+}
+
+/// The plant's first line.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Hello {
+    /// Protocol version ([`PROTOCOL_VERSION`]).
+    pub protocol: u32,
+    /// Task dimension N.
+    pub task_dim: usize,
+    /// Action dimension M.
+    pub action_dim: usize,
+    /// Lower action bounds (M values).
+    pub action_lower: Vec<f64>,
+    /// Upper action bounds (M values).
+    pub action_upper: Vec<f64>,
+    /// The desired region of results, lower corner (N values), if the plant proposes one.
+    #[serde(default)]
+    pub goal_lower: Option<Vec<f64>>,
+    /// Its upper corner.
+    #[serde(default)]
+    pub goal_upper: Option<Vec<f64>>,
+    /// Teacher actions to seed the table with, if the plant has any.
+    #[serde(default)]
+    pub seeds: Vec<Vec<f64>>,
+    /// Units.
+    #[serde(default)]
+    pub units: Units,
+    /// A name for the reports.
+    #[serde(default)]
+    pub name: String,
+}
+
+#[derive(Serialize)]
+struct TrialMessage<'a> {
+    id: u64,
+    action: &'a [f64],
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Answer {
+    id: u64,
+    #[serde(default)]
+    result: Option<Vec<f64>>,
+    #[serde(default)]
+    effort: Option<f64>,
+    #[serde(default)]
+    error: Option<String>,
+}
+
+/// A line from the plant's output, or its end.
+enum Line {
+    Text(String),
+    TooLong,
+    End,
+}
+
+/// A plant process whose hello has been read but not yet matched to a learner's shape: spawn
+/// one with [`RawPlant::spawn`], look at [`RawPlant::hello`], then make it a
+/// [`ProtocolPlant`] of the matching dimensions.
+pub struct RawPlant {
+    child: Child,
+    stdin: Option<ChildStdin>,
+    lines: Receiver<Line>,
+    timeout: Duration,
+    closed: bool,
+    hello: Hello,
+}
+
+impl std::fmt::Debug for RawPlant {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RawPlant").field("hello", &self.hello).finish_non_exhaustive()
+    }
+}
+
+impl RawPlant {
+    /// Starts `program` with `args` and reads its hello within `timeout` (also the per-trial
+    /// timeout later), checking only that it is a hello of this protocol version.
+    pub fn spawn(
+        program: &str,
+        args: &[String],
+        timeout: Duration,
+    ) -> Result<Self, ExperimentError> {
+        let mut child = Command::new(program)
+            .args(args)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .map_err(|source| ExperimentError::PlantStart {
+                program: program.to_owned(),
+                source,
+            })?;
+        let stdin = child.stdin.take();
+        let stdout = child.stdout.take();
+        let (tx, rx) = mpsc::channel();
+        if let Some(out) = stdout {
+            std::thread::spawn(move || {
+                let mut reader = BufReader::new(out);
+                loop {
+                    let mut buf = Vec::new();
+                    // Bounded read: a plant that never ends its line cannot exhaust memory.
+                    // `Take` of the buffered reader is itself buffered by it: no bytes past
+                    // the line are consumed.
+                    let mut limited = std::io::Read::take(&mut reader, MAX_LINE as u64 + 1);
+                    let n = BufRead::read_until(&mut limited, b'\n', &mut buf).unwrap_or(0);
+                    let msg = if n == 0 {
+                        Line::End
+                    } else if buf.len() > MAX_LINE {
+                        Line::TooLong
+                    } else {
+                        Line::Text(String::from_utf8_lossy(&buf).trim_end().to_owned())
+                    };
+                    let end = matches!(msg, Line::End | Line::TooLong);
+                    if tx.send(msg).is_err() || end {
+                        return;
+                    }
+                }
+            });
+        }
+        let mut raw = Self {
+            child,
+            stdin,
+            lines: rx,
+            timeout,
+            closed: false,
+            hello: Hello {
+                protocol: 0,
+                task_dim: 0,
+                action_dim: 0,
+                action_lower: Vec::new(),
+                action_upper: Vec::new(),
+                goal_lower: None,
+                goal_upper: None,
+                seeds: Vec::new(),
+                units: Units::default(),
+                name: String::new(),
+            },
+        };
+        let line = raw.read_line(None)?;
+        let hello: Hello = serde_json::from_str(&line).map_err(|e| garbage(&line, e))?;
+        if hello.protocol != PROTOCOL_VERSION {
+            return Err(ExperimentError::PlantHello {
+                reason: format!(
+                    "protocol version {} (this build speaks {PROTOCOL_VERSION})",
+                    hello.protocol
+                ),
+            });
+        }
+        raw.hello = hello;
+        Ok(raw)
+    }
+
+    /// The plant's hello.
+    pub fn hello(&self) -> &Hello {
+        &self.hello
+    }
+
+    fn read_line(&mut self, id: Option<u64>) -> Result<String, ExperimentError> {
+        if self.closed {
+            return Err(self.exited());
+        }
+        match self.lines.recv_timeout(self.timeout) {
+            Ok(Line::Text(t)) => Ok(t),
+            Ok(Line::TooLong) => {
+                self.kill();
+                Err(garbage("", format!("a line longer than {MAX_LINE} bytes")))
+            }
+            Ok(Line::End) | Err(RecvTimeoutError::Disconnected) => {
+                self.closed = true;
+                Err(self.exited())
+            }
+            Err(RecvTimeoutError::Timeout) => {
+                self.kill();
+                Err(ExperimentError::PlantTimeout { id, seconds: self.timeout.as_secs_f64() })
+            }
+        }
+    }
+
+    fn exited(&mut self) -> ExperimentError {
+        // Give the exiting process a moment to be reaped, so its status can be reported.
+        let mut status = None;
+        for _ in 0..50 {
+            if let Ok(Some(s)) = self.child.try_wait() {
+                status = Some(s.to_string());
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        ExperimentError::PlantExited { status: status.unwrap_or_else(|| "still running".into()) }
+    }
+
+    fn kill(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+        self.closed = true;
+    }
+
+    fn send(&mut self, line: &str) -> Result<(), ExperimentError> {
+        let sent = match self.stdin.as_mut() {
+            Some(w) => writeln!(w, "{line}").and_then(|()| w.flush()),
+            None => Err(std::io::Error::from(std::io::ErrorKind::BrokenPipe)),
+        };
+        if sent.is_err() {
+            self.closed = true;
+            return Err(self.exited());
+        }
+        Ok(())
+    }
+}
+
+impl Drop for RawPlant {
+    fn drop(&mut self) {
+        if let Some(mut w) = self.stdin.take() {
+            let _ = writeln!(w, "{{\"shutdown\": true}}");
+            let _ = w.flush();
+        }
+        // A polite plant exits on the shutdown line or on the end of its input.
+        for _ in 0..50 {
+            if matches!(self.child.try_wait(), Ok(Some(_))) {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// A plant running as a child process, matched to a learner of N-d results and M-d actions.
+pub struct ProtocolPlant<const N: usize, const M: usize> {
+    raw: RawPlant,
+    bounds: ActionBounds,
+    next_id: u64,
+}
+
+impl<const N: usize, const M: usize> std::fmt::Debug for ProtocolPlant<N, M> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ProtocolPlant").field("hello", &self.raw.hello).finish_non_exhaustive()
+    }
+}
+
+fn garbage(line: &str, reason: impl std::fmt::Display) -> ExperimentError {
+    let mut shown: String = line.chars().take(200).collect();
+    if shown.len() < line.len() {
+        shown.push('…');
+    }
+    ExperimentError::PlantGarbage { line: shown, reason: reason.to_string() }
+}
+
+impl<const N: usize, const M: usize> ProtocolPlant<N, M> {
+    /// Starts `program` with `args`, reads its hello (within `timeout`, also the per-trial
+    /// timeout) and checks it (see [`ProtocolPlant::from_raw`]).
+    pub fn spawn(
+        program: &str,
+        args: &[String],
+        timeout: Duration,
+    ) -> Result<Self, ExperimentError> {
+        Self::from_raw(RawPlant::spawn(program, args, timeout)?)
+    }
+
+    /// Matches a started plant to this shape: N and M, valid bounds, seeds of the right length
+    /// inside them, a valid goal region if one is given.
+    pub fn from_raw(raw: RawPlant) -> Result<Self, ExperimentError> {
+        let hello = &raw.hello;
+        let bad = |reason: String| ExperimentError::PlantHello { reason };
+        if hello.task_dim != N || hello.action_dim != M {
+            return Err(bad(format!(
+                "a {}-d task with {}-d actions; this learner is {N}-d with {M}-d actions",
+                hello.task_dim, hello.action_dim
+            )));
+        }
+        let bounds = ActionBounds::new(hello.action_lower.clone(), hello.action_upper.clone())
+            .map_err(|e| bad(format!("action bounds: {e}")))?;
+        bounds.check_dim(M, "action bounds").map_err(|e| bad(e.to_string()))?;
+        for (i, s) in hello.seeds.iter().enumerate() {
+            if s.len() != M || !bounds.contains(s) {
+                return Err(bad(format!("seed {i} is not an action inside the bounds")));
+            }
+        }
+        match (&hello.goal_lower, &hello.goal_upper) {
+            (Some(lo), Some(hi)) => Region::new(lo.clone(), hi.clone())
+                .validate(N)
+                .map_err(|e| bad(format!("goal region: {e}")))?,
+            (None, None) => {}
+            _ => return Err(bad("goal_lower and goal_upper go together".into())),
+        }
+        Ok(Self { raw, bounds, next_id: 0 })
+    }
+
+    /// What the plant said of itself.
+    pub fn hello(&self) -> &Hello {
+        &self.raw.hello
+    }
+
+    /// The desired region the plant proposed, if any.
+    pub fn goal_region(&self) -> Option<Region> {
+        match (&self.raw.hello.goal_lower, &self.raw.hello.goal_upper) {
+            (Some(lo), Some(hi)) => Some(Region::new(lo.clone(), hi.clone())),
+            _ => None,
+        }
+    }
+
+    /// The plant's teacher seeds as actions.
+    pub fn seeds(&self) -> Vec<[f64; M]> {
+        self.raw
+            .hello
+            .seeds
+            .iter()
+            .filter_map(|s| <[f64; M]>::try_from(s.as_slice()).ok())
+            .collect()
+    }
+
+    /// Runs trial `id` with `action` and returns the plant's outcome (`Err(PlantFailure)`: the
+    /// plant's own failure, to be stored as such), or a protocol error.
+    pub fn trial(
+        &mut self,
+        id: u64,
+        action: &[f64; M],
+    ) -> Result<Result<Outcome<N>, PlantFailure>, ExperimentError> {
+        if action.iter().any(|v| !v.is_finite()) {
+            return Err(ExperimentError::InvalidSetting {
+                name: "action",
+                value: format!("{action:?}"),
+                reason: "must be finite".into(),
+            });
+        }
+        let msg = serde_json::to_string(&TrialMessage { id, action })
+            .map_err(|e| ExperimentError::Json(e.to_string()))?;
+        self.raw.send(&msg)?;
+        let line = self.raw.read_line(Some(id))?;
+        let a: Answer = serde_json::from_str(&line).map_err(|e| garbage(&line, e))?;
+        if a.id != id {
+            return Err(ExperimentError::PlantWrongId { expected: id, got: a.id });
+        }
+        match (a.result, a.effort, a.error) {
+            (None, None, Some(reason)) => Ok(Err(PlantFailure { reason })),
+            (Some(r), Some(effort), None) => {
+                let result: [f64; N] = r.try_into().map_err(|r: Vec<f64>| {
+                    garbage(&line, format!("a result of {} values, not {N}", r.len()))
+                })?;
+                if result.iter().any(|v| !v.is_finite()) {
+                    return Err(ExperimentError::PlantNonFinite { id, what: "result" });
+                }
+                if !(effort.is_finite() && effort >= 0.0) {
+                    return Err(ExperimentError::PlantNonFinite { id, what: "effort" });
+                }
+                Ok(Ok(Outcome { result, effort }))
+            }
+            _ => Err(garbage(&line, "an answer needs result and effort, or error alone")),
+        }
+    }
+}
+
+/// The learners run against a protocol plant unchanged: `execute` is one trial. A protocol
+/// error (the plant crashed, hung, spoke garbage, answered the wrong id, returned NaN)
+/// becomes a stored failure naming the error, since `Plant::execute` has no other way out; use
+/// [`drive`] to stop on protocol errors instead, without storing anything.
+impl<const N: usize, const M: usize> Plant<N, M> for ProtocolPlant<N, M> {
+    fn bounds(&self) -> ActionBounds {
+        self.bounds.clone()
+    }
+    fn execute(&mut self, action: &[f64; M]) -> Result<Outcome<N>, PlantFailure> {
+        self.next_id += 1;
+        let id = self.next_id;
+        match self.trial(id, action) {
+            Ok(outcome) => outcome,
+            Err(e) => Err(PlantFailure { reason: format!("protocol: {e}") }),
+        }
+    }
+}
+
+/// Runs `learner` against `plant` with ask/tell until it holds `trials` executions, saving its
+/// state atomically to `state` after every recorded trial (and once before the first, so a
+/// pending proposal is never only in memory). A protocol error stops the run with that error,
+/// the proposal still pending in the saved state: run again (with a working plant) and the
+/// same trial is sent first, so no trial is lost or duplicated. A plant that answers the same
+/// for the same id and action makes the resumed run's table bit-identical to an uninterrupted
+/// one.
+pub fn drive<const N: usize, const M: usize>(
+    learner: &mut Learner<N, M>,
+    plant: &mut ProtocolPlant<N, M>,
+    trials: u64,
+    state: &Path,
+) -> Result<(), ExperimentError> {
+    save_learner(learner, state)?;
+    while learner.iteration() < trials {
+        let p = learner.propose(plant)?;
+        save_learner(learner, state)?;
+        let outcome = plant.trial(p.id, &p.action)?;
+        learner.record(p.id, outcome)?;
+        save_learner(learner, state)?;
+    }
+    Ok(())
+}
+
+/// Seeds `learner` from the plant's teacher actions (or `random` uniform ones from the
+/// learner's stream when it has none), through the protocol, checkpointing after each; seeds
+/// already in the table (a resumed run) are not sent again. A protocol error stops before
+/// anything is stored.
+pub fn seed<const N: usize, const M: usize>(
+    learner: &mut Learner<N, M>,
+    plant: &mut ProtocolPlant<N, M>,
+    random: usize,
+    state: &Path,
+) -> Result<(), ExperimentError> {
+    let teacher = plant.seeds();
+    let total = if teacher.is_empty() { random } else { teacher.len() };
+    while (learner.iteration() as usize) < total {
+        let k = learner.iteration() as usize;
+        let action = if teacher.is_empty() { learner.uniform_action() } else { teacher[k] };
+        let outcome = plant.trial(learner.iteration() + 1, &action)?;
+        learner.record_seed(action, outcome)?;
+        save_learner(learner, state)?;
+    }
+    Ok(())
+}
+
+/// A run of `gfi plant`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlantRun {
+    /// The plant's program and its arguments.
+    pub program: String,
+    /// Arguments.
+    pub args: Vec<String>,
+    /// Executions in all, seeds included.
+    pub trials: u64,
+    /// The state file (resumed from when it exists, unless `fresh`).
+    pub state: std::path::PathBuf,
+    /// Which learner.
+    pub learner: crate::single::LearnerKind,
+    /// Master seed.
+    pub seed: u64,
+    /// Per-trial timeout.
+    pub timeout: Duration,
+    /// Uniform random seeds when the plant offers no teacher actions.
+    pub random_seeds: usize,
+    /// Start over even if the state file exists.
+    pub fresh: bool,
+}
+
+/// What `gfi plant` reports.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PlantSummary {
+    /// The plant's name.
+    pub name: String,
+    /// Executions in the table.
+    pub iterations: u64,
+    /// Whether an earlier state was resumed.
+    pub resumed: bool,
+    /// Performance over an evenly spaced grid of the goal region (best-entry lookup, the
+    /// default penalty, in the plant's units).
+    pub performance: gfi_core::Performance,
+}
+
+/// The shapes (task dimension, action dimension) `gfi plant` can learn.
+pub const SHAPES: [(usize, usize); 9] =
+    [(1, 2), (1, 3), (1, 4), (1, 6), (1, 12), (2, 4), (2, 6), (2, 12), (2, 18)];
+
+fn run_shaped<const N: usize, const M: usize>(
+    raw: RawPlant,
+    run: &PlantRun,
+) -> Result<PlantSummary, ExperimentError> {
+    use crate::single::LearnerKind;
+    use gfi_core::{GfiConfig, GoalChoice, LearnerConfig, Method, MooreConfig, RfiConfig};
+    let mut plant = ProtocolPlant::<N, M>::from_raw(raw)?;
+    let region = plant.goal_region().ok_or_else(|| ExperimentError::PlantHello {
+        reason: "the hello names no goal region (goal_lower, goal_upper)".into(),
+    })?;
+    let resumed = !run.fresh && run.state.exists();
+    let mut learner = if resumed {
+        let l = crate::persist::load_learner::<N, M>(&run.state)?;
+        if l.bounds() != &plant.bounds() {
+            return Err(ExperimentError::PlantHello {
+                reason: format!(
+                    "its action bounds differ from the state's in {}",
+                    run.state.display()
+                ),
+            });
+        }
+        l
+    } else {
+        let method = match run.learner {
+            LearnerKind::Gfi => Method::Gfi(GfiConfig::default()),
+            LearnerKind::GfiPaper | LearnerKind::GfiPaperAre => Method::Gfi(GfiConfig::paper()),
+            LearnerKind::Rfi => Method::Rfi(RfiConfig::from_bounds(&plant.bounds())),
+            LearnerKind::Moore => Method::Moore(MooreConfig::default()),
+        };
+        let mut cfg = LearnerConfig::new(method, region.clone(), run.seed);
+        if run.learner == LearnerKind::GfiPaperAre {
+            cfg.goal = GoalChoice::Frontier { axis: 0, step_fraction: 0.05 };
+        }
+        Learner::<N, M>::new(cfg, plant.bounds())?
+    };
+    let dir = crate::single::parent_dir(&run.state);
+    crate::persist::prepare_output_dir(&dir)?;
+    seed(&mut learner, &mut plant, run.random_seeds, &run.state)?;
+    drive(&mut learner, &mut plant, run.trials, &run.state)?;
+    let counts: [usize; N] = std::array::from_fn(|k| if N == 1 { 101 } else { [26, 13][k.min(1)] });
+    let grid = gfi_core::query::grid(&region, counts)?;
+    let performance =
+        gfi_core::query::performance(learner.table(), &grid, &gfi_core::Penalty::default())?;
+    Ok(PlantSummary {
+        name: plant.hello().name.clone(),
+        iterations: learner.iteration(),
+        resumed,
+        performance,
+    })
+}
+
+/// `gfi plant`: starts the plant, matches its shape, and learns on it (resuming the state
+/// file if it exists), checkpointing after every trial.
+pub fn run(run: &PlantRun) -> Result<PlantSummary, ExperimentError> {
+    if run.trials > gfi_core::limits::MAX_ENTRIES as u64 {
+        return Err(ExperimentError::InvalidSetting {
+            name: "trials",
+            value: run.trials.to_string(),
+            reason: "beyond a table's size limit".into(),
+        });
+    }
+    if run.timeout.is_zero() {
+        return Err(ExperimentError::InvalidSetting {
+            name: "timeout",
+            value: format!("{:?}", run.timeout),
+            reason: "must be positive".into(),
+        });
+    }
+    let raw = RawPlant::spawn(&run.program, &run.args, run.timeout)?;
+    let shape = (raw.hello().task_dim, raw.hello().action_dim);
+    macro_rules! dispatch {
+        ($(($n:literal, $m:literal)),*) => {
+            match shape {
+                $(($n, $m) => run_shaped::<$n, $m>(raw, run),)*
+                (n, m) => Err(ExperimentError::PlantHello {
+                    reason: format!("a {n}-d task with {m}-d actions; gfi plant learns {SHAPES:?}"),
+                }),
+            }
+        };
+    }
+    dispatch!((1, 2), (1, 3), (1, 4), (1, 6), (1, 12), (2, 4), (2, 6), (2, 12), (2, 18))
+}
