@@ -47,4 +47,25 @@ impl<const N: usize> Plant<1, ACTION_DIM> for FlexThrower<N> {
     fn predicted_effort(&self, action: &[f64; ACTION_DIM]) -> Option<f64> {
         self.effort(action).ok()
     }
+
+    /// The gradient of the effort in closed form, 2/T²·(Δv_k − Δv_{k+1}) per setpoint, when the
+    /// command is executed as given; `None` when it is not executable or the clip policy would
+    /// change it (the effort of a clipped command is not this quadratic).
+    fn effort_gradient(&self, action: &[f64; ACTION_DIM]) -> Option<[f64; ACTION_DIM]> {
+        let (schedule, clipped) = self.schedule(action).ok()?;
+        if clipped > 0 {
+            return None;
+        }
+        let t = schedule.step_time();
+        let c = 2.0 / (t * t);
+        let sp = |j: usize, k: isize| {
+            if k < 0 || k >= STEPS as isize { 0.0 } else { action[j * STEPS + k as usize] }
+        };
+        Some(std::array::from_fn(|i| {
+            let (j, k) = (i / STEPS, (i % STEPS) as isize);
+            let here = sp(j, k) - sp(j, k - 1);
+            let next = sp(j, k + 1) - sp(j, k);
+            c * (here - next)
+        }))
+    }
 }

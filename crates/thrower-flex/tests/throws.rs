@@ -570,6 +570,24 @@ fn the_plant() {
         }
     }
     assert!((o.effort - e).abs() < 1e-9 * e);
+    // The effort's gradient in closed form equals central differences of the predicted effort
+    // (a quadratic: exact up to rounding), inside the limits.
+    let a: [f64; ACTION_DIM] = std::array::from_fn(|i| 0.9 * a[i]);
+    let g = t.effort_gradient(&a).unwrap();
+    for i in 0..ACTION_DIM {
+        let h = 1e-4;
+        let (mut p, mut m) = (a, a);
+        p[i] += h;
+        m[i] -= h;
+        let fd = (t.predicted_effort(&p).unwrap() - t.predicted_effort(&m).unwrap()) / (2.0 * h);
+        assert!((g[i] - fd).abs() <= 1e-6 * (1.0 + fd.abs()), "component {i}: {} vs {fd}", g[i]);
+    }
+    let mut over = a;
+    over[0] = 2.0 * v[0];
+    assert!(t.effort_gradient(&over).is_none(), "refused under the reject policy");
+    let clip = thrower(FlexConfig { limit_policy: LimitPolicy::Clip, ..FlexConfig::default() });
+    assert!(clip.effort_gradient(&over).is_none(), "clipped: not the quadratic");
+    assert!(clip.effort_gradient(&a).is_some());
     // Failures carry the reason.
     let mut short = thrower(FlexConfig { horizon: 0.3, ..FlexConfig::default() });
     let f = short.execute(&a).unwrap_err();
