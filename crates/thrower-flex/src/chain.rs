@@ -226,6 +226,8 @@ pub struct Chain<const N: usize> {
     k: f64,
     c: f64,
     kappa1: f64,
+    /// The clamp block's damper (0 for a rigid clamp).
+    cb: f64,
     g: f64,
     /// h² a_jk: index 0 without the ball (flying), 1 with it (attached).
     ah2: [SMatrix<f64, N, N>; 2],
@@ -265,7 +267,8 @@ impl<const N: usize> Chain<N> {
             h,
             k: spec.k(),
             c: spec.c,
-            kappa1: spec.stick.variant.clamp_factor(),
+            kappa1: spec.stick.clamp_spring_factor(),
+            cb: spec.stick.clamp_damping(),
             g: spec.gravity,
             ah2,
             hs,
@@ -365,7 +368,10 @@ impl<const N: usize> Chain<N> {
             let (next_d, next_dd) =
                 if j + 1 < N { (th[j + 1] - th[j], om[j + 1] - om[j]) } else { (0.0, 0.0) };
             let spring = self.k * (kap * (th[j] - prev_th) - next_d);
-            let damp = self.c * (kap * (om[j] - prev_om) - next_dd);
+            let mut damp = self.c * (kap * (om[j] - prev_om) - next_dd);
+            if j == 0 && self.cb != 0.0 {
+                damp += self.cb * (om[0] - prev_om);
+            }
             rhs[j] = grav - cen - spring - damp;
             for k in first..j {
                 a[(j, k)] = ah2[(j, k)] * (cs[j] * cs[k] + sn[j] * sn[k]);
@@ -525,6 +531,9 @@ impl<const N: usize> Chain<N> {
             let dd = om[j] - prev_om;
             spring += 0.5 * self.k * kap * d * d;
             ray += 0.5 * self.c * kap * dd * dd;
+            if j == 0 {
+                ray += 0.5 * self.cb * dd * dd;
+            }
             let next = [node[0] + h * c, node[1] + h * s];
             let vnext = [vnode[0] + h * om[j] * e_perp[0], vnode[1] + h * om[j] * e_perp[1]];
             match spec.stick.mass_model {

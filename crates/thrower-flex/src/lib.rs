@@ -48,7 +48,9 @@ pub use base::{BaseMotion, BaseState, FixedBase, PumaBase, PumaSetup, UniformAcc
 pub use chain::{Chain, ChainState, Energy, Evaluation};
 pub use error::{FlexError, Phase};
 pub use model::ChainSpec;
-pub use params::{CupFace, CupParams, Dissipation, MassModel, RecaptureRule, StickParams, Variant};
+pub use params::{
+    Clamp, CupFace, CupParams, Dissipation, MassModel, RecaptureRule, StickParams, Variant,
+};
 pub use throw::{
     ACTION_DIM, EVENT_LOG, EventKind, EventLog, FlexConfig, FlexThrower, STEPS, ShapeFrame,
     ThrowEvent, ThrowReport, ThrowStats,

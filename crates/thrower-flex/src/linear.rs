@@ -119,6 +119,7 @@ fn unit_spec(
         variant,
         mass_model,
         dissipation: Dissipation::None,
+        clamp: crate::params::Clamp::Rigid,
     };
     ChainSpec::new(stick, tip_ratio, 0.0)
 }

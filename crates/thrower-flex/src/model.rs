@@ -102,9 +102,10 @@ impl ChainSpec {
     }
 
     /// The spring factor κᵢ of the spring between segment i − 1 and i (0-based i; i = 0 is the
-    /// clamp spring): κ₀ = the variant's clamp factor, 1 otherwise.
+    /// clamp spring): κ₀ = the clamp's factor ([`StickParams::clamp_spring_factor`]), 1
+    /// otherwise.
     pub fn kappa(&self, i: usize) -> f64 {
-        if i == 0 { self.stick.variant.clamp_factor() } else { 1.0 }
+        if i == 0 { self.stick.clamp_spring_factor() } else { 1.0 }
     }
 
     /// The mass matrix A_jk(Θ) = h² a_jk cos(θ_j − θ_k) (kg·m²) of all N angles.

@@ -87,6 +87,24 @@ impl Default for Dissipation {
     }
 }
 
+/// How the stick is attached to the robot's flange.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub enum Clamp {
+    /// Bolted rigidly: the clamp spring is the variant's κ₁k (the paper's assumption).
+    #[default]
+    Rigid,
+    /// Bolted to a rubber block that is bolted to the robot (the real set-up, which the paper
+    /// blames for the model being "less whippy"): the block's torsional spring `stiffness` in
+    /// series with the stick's clamp spring κ₁k, and the block's damper `damping` across the
+    /// clamp joint. Variants C and C2k only (in P the first segment is imposed). Ours.
+    Block {
+        /// The block's torsional stiffness k_b (N·m/rad), > 0.
+        stiffness: f64,
+        /// The block's torsional damping c_b (N·m·s/rad), ≥ 0.
+        damping: f64,
+    },
+}
+
 /// The stick: a segmented elastica of N rigid segments joined by torsional springs k = N·EI/L.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct StickParams {
@@ -105,6 +123,9 @@ pub struct StickParams {
     pub mass_model: MassModel,
     /// Rayleigh dissipation (ζ₁ = 0.02 by default).
     pub dissipation: Dissipation,
+    /// The attachment to the flange (rigid by default).
+    #[serde(default)]
+    pub clamp: Clamp,
 }
 
 impl Default for StickParams {
@@ -126,6 +147,7 @@ impl StickParams {
             variant: Variant::P,
             mass_model: MassModel::Rods,
             dissipation: Dissipation::default(),
+            clamp: Clamp::Rigid,
         }
     }
 
@@ -146,6 +168,17 @@ impl StickParams {
                 segments: self.segments,
                 reason: "variant P needs N >= 2 (segment 1 is imposed)",
             });
+        }
+        if let Clamp::Block { stiffness, damping } = self.clamp {
+            if self.variant == Variant::P {
+                return Err(FlexError::InvalidParameter {
+                    name: "clamp block",
+                    value: stiffness,
+                    reason: "needs a free first segment (variant C or C2k)",
+                });
+            }
+            positive("block stiffness", stiffness)?;
+            non_negative("block damping", damping)?;
         }
         match self.dissipation {
             Dissipation::None => {}
@@ -173,6 +206,27 @@ impl StickParams {
     /// Spring constant k = N·EI/L (N·m/rad).
     pub fn k(&self) -> f64 {
         self.segments as f64 * self.ei / self.length
+    }
+
+    /// The clamp spring as a factor of k, κ₁: the variant's for a rigid clamp; with a rubber
+    /// block, the series spring 1/(1/(κ₁k) + 1/k_b) divided by k.
+    pub fn clamp_spring_factor(&self) -> f64 {
+        let kappa = self.variant.clamp_factor();
+        match self.clamp {
+            Clamp::Rigid => kappa,
+            Clamp::Block { stiffness, .. } => {
+                let k = self.k();
+                1.0 / (1.0 / (kappa * k) + 1.0 / stiffness) / k
+            }
+        }
+    }
+
+    /// The damper across the clamp joint beyond the Rayleigh term (N·m·s/rad): the block's.
+    pub fn clamp_damping(&self) -> f64 {
+        match self.clamp {
+            Clamp::Rigid => 0.0,
+            Clamp::Block { damping, .. } => damping,
+        }
     }
 
     /// The velocity scale √(EI/(μL⁴)) (1/s): ω = Ω·scale for a nondimensional frequency Ω.

@@ -57,6 +57,9 @@ pub struct SagProblem {
     pub tip_load: f64,
     /// Clamp angle φ (rad, counter-clockwise from +x).
     pub clamp_angle: f64,
+    /// The clamp spring factor κ₁ ([`crate::StickParams::clamp_spring_factor`]; for a rigid
+    /// clamp the variant's: 1 for C, 2 for C2k, irrelevant for P), > 0.
+    pub clamp_factor: f64,
 }
 
 /// Newton work of a sag solve.
@@ -104,6 +107,7 @@ impl SagProblem {
             weight_per_length: lambda,
             tip_load: alpha,
             clamp_angle: 0.0,
+            clamp_factor: variant.clamp_factor(),
         }
     }
 
@@ -114,6 +118,7 @@ impl SagProblem {
         positive("EI", self.ei)?;
         non_negative("weight per length", self.weight_per_length)?;
         non_negative("tip load", self.tip_load)?;
+        positive("clamp factor", self.clamp_factor)?;
         finite("clamp angle", self.clamp_angle)
     }
 
@@ -137,7 +142,7 @@ impl SagProblem {
     pub fn potential(&self, theta: &[f64]) -> f64 {
         let n = self.segments;
         let nn = n as f64;
-        let kappa1 = self.variant.clamp_factor();
+        let kappa1 = self.clamp_factor;
         let mut v = 0.0;
         for j in self.first()..n {
             let prev = if j == 0 { self.clamp_angle } else { theta[j - 1] };
@@ -161,7 +166,7 @@ impl SagProblem {
         let n = self.segments;
         let nn = n as f64;
         let first = self.first();
-        let kappa1 = self.variant.clamp_factor();
+        let kappa1 = self.clamp_factor;
         for j in 0..n {
             if j < first {
                 r[j] = theta[j] - self.clamp_angle;
@@ -180,7 +185,7 @@ impl SagProblem {
         let n = self.segments;
         let nn = n as f64;
         let first = self.first();
-        let kappa1 = self.variant.clamp_factor();
+        let kappa1 = self.clamp_factor;
         for j in 0..n {
             if j < first {
                 set(j, j, 1.0);

@@ -647,6 +647,7 @@ impl<const N: usize> FlexThrower<N> {
             weight_per_length: config.stick.mu * config.gravity,
             tip_load: config.ball_mass * config.gravity,
             clamp_angle: rest.phi,
+            clamp_factor: config.stick.clamp_spring_factor(),
         };
         let sag = problem.solve::<N>(&gfi_ode::NewtonOptions::default())?;
         let y0 = ChainState::new(spec.first(), &sag.theta, &[0.0; N]);

@@ -71,6 +71,7 @@ fn sag_state<const N: usize>(spec: &ChainSpec, phi: f64) -> ChainState<N> {
         weight_per_length: spec.stick.mu * spec.gravity,
         tip_load: spec.ball_mass * spec.gravity,
         clamp_angle: phi,
+        clamp_factor: spec.stick.clamp_spring_factor(),
     };
     let sag = p.solve::<N>(&gfi_ode::NewtonOptions::default()).unwrap();
     ChainState::new(spec.first(), &sag.theta, &[0.0; N])
@@ -160,9 +161,16 @@ proptest! {
         phi in -3.0..3.0f64,
         theta in prop::array::uniform4(-3.0..3.0f64),
         omega in prop::array::uniform4(-6.0..6.0f64),
+        block in prop::option::of((0.5..20.0f64, 0.0..0.05f64)),
     ) {
         let mm = if lumped { MassModel::Lumped } else { MassModel::Rods };
-        let spec = ChainSpec::new(stick4(variant, mm, Dissipation::Retardation { tau_d }), ball, 9.81).unwrap();
+        let mut st = stick4(variant, mm, Dissipation::Retardation { tau_d });
+        // A rubber block at the clamp (variants with a free first segment): its damper enters
+        // the Rayleigh function too.
+        if let (Some((stiffness, damping)), false) = (block, variant == Variant::P) {
+            st.clamp = thrower_flex::Clamp::Block { stiffness, damping };
+        }
+        let spec = ChainSpec::new(st, ball, 9.81).unwrap();
         let chain = Chain::<4>::new(&spec, CupFace::Forward).unwrap();
         let base = BaseState::at_rest([0.3, 1.7], phi);
         let y = ChainState::new(spec.first(), &theta, &omega);

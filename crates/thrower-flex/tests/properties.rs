@@ -39,6 +39,7 @@ fn config() -> impl Strategy<Value = FlexConfig> {
                         variant,
                         mass_model: if lumped { MassModel::Lumped } else { MassModel::Rods },
                         dissipation: Dissipation::FirstModeRatio { zeta },
+                        clamp: thrower_flex::Clamp::Rigid,
                     },
                     ball_mass: ball,
                     gravity: g,

@@ -195,6 +195,7 @@ fn physical_stick_sag() {
         weight_per_length: mu * g,
         tip_load: if ball { m * g } else { 0.0 },
         clamp_angle: 0.0,
+        clamp_factor: v.clamp_factor(),
     };
     let drop_cm = |p: &SagProblem, th: &[f64]| drops(p, th).0 * p.length * 100.0;
     for (key, v) in VARIANTS {
@@ -258,6 +259,7 @@ fn bad_sag_input_is_a_typed_error() {
         (SagProblem { weight_per_length: -0.5, ..ok }, "weight per length"),
         (SagProblem { tip_load: f64::NAN, ..ok }, "tip load"),
         (SagProblem { clamp_angle: f64::INFINITY, ..ok }, "clamp angle"),
+        (SagProblem { clamp_factor: 0.0, ..ok }, "clamp factor"),
     ];
     for (p, what) in cases {
         let e = p.solve_dense(&o).unwrap_err();
