@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::GfiError;
-use crate::rng::{GfiRng, uniform};
+use crate::rng::{GfiRng, uniform, uniform01};
 use crate::table::Table;
 
 /// An axis-aligned box of task space: [lower_k, upper_k] per dimension.
@@ -116,6 +116,28 @@ pub enum GoalChoice {
         /// Smallest step.
         min_step: f64,
     },
+    /// Automatic Range Expansion for a range not known in advance, read as a frontier (ours):
+    /// with c the current capability, the largest value of component `axis` among all results
+    /// ([`Table::extent`]; the region's lower end before there is one, or when it is larger),
+    /// a goal lies on the frontier with probability `frontier_share`, that component uniform
+    /// on [c, c + step] with step = max(`step_fraction` · |c|, `min_step`), and otherwise
+    /// inside the explored range, uniform on [lower, c]. The region's upper end along `axis`
+    /// is never consulted (the range is open); the other dimensions stay uniform over the
+    /// region. Unlike [`GoalChoice::OpenRangeExpansion`], the frontier keeps a fixed share of
+    /// the goals however wide the explored range has grown, and the capability counts every
+    /// result, not only those inside the region. A screen in relative units
+    /// ([`crate::Units::Relative`]) takes its result scale from the explored width, c − lower,
+    /// since an open region has no width of its own.
+    OpenFrontier {
+        /// The expanding dimension (the throw distance: 0).
+        axis: usize,
+        /// Frontier width as a fraction of the capability.
+        step_fraction: f64,
+        /// Smallest frontier width (result units).
+        min_step: f64,
+        /// The probability that a goal lies on the frontier, in [0, 1].
+        frontier_share: f64,
+    },
 }
 
 impl GoalChoice {
@@ -131,6 +153,23 @@ impl GoalChoice {
                         name: "min_step",
                         value: *min_step,
                         reason: "must be >= 0",
+                    });
+                }
+                (*axis, *step_fraction)
+            }
+            GoalChoice::OpenFrontier { axis, step_fraction, min_step, frontier_share } => {
+                if !(min_step.is_finite() && *min_step >= 0.0) {
+                    return Err(GfiError::InvalidConfig {
+                        name: "min_step",
+                        value: *min_step,
+                        reason: "must be >= 0",
+                    });
+                }
+                if !(0.0..=1.0).contains(frontier_share) {
+                    return Err(GfiError::InvalidConfig {
+                        name: "frontier_share",
+                        value: *frontier_share,
+                        reason: "must lie in [0, 1]",
                     });
                 }
                 (*axis, *step_fraction)
@@ -184,6 +223,17 @@ impl GoalChoice {
                 let lo = region.lower[*axis];
                 let r = reach(*axis).max(lo);
                 hi[*axis] = r + (step_fraction * r.abs()).max(*min_step);
+            }
+            GoalChoice::OpenFrontier { axis, step_fraction, min_step, frontier_share } => {
+                let l = region.lower[*axis];
+                let c = table.extent(*axis).max(l);
+                // One draw decides, whatever the share, so the stream does not depend on it.
+                if uniform01(rng) < *frontier_share {
+                    lo[*axis] = c;
+                    hi[*axis] = c + (step_fraction * c.abs()).max(*min_step);
+                } else {
+                    hi[*axis] = c;
+                }
             }
         }
         Ok(std::array::from_fn(|k| uniform(rng, lo[k], hi[k])))

@@ -23,7 +23,8 @@ pub enum Units {
     /// the effort sensitivity floor (the spec's defaults are for mm and (rad/s²)²).
     Absolute,
     /// Scale-free (ours): the result quantities are fractions of the desired region's width
-    /// (its largest extent; 1 if it has none), the effort quantities fractions of the running
+    /// (its largest extent, where along the axis of a [`GoalChoice::OpenFrontier`] the
+    /// explored width stands in; 1 if it has none), the effort quantities fractions of the running
     /// effort scale, the median effort of the table's successful entries (1 until one exists or
     /// while it is 0). Scaling a plant's results or efforts by any power of two then changes
     /// nothing the learner decides (tested bit for bit).
@@ -735,15 +736,28 @@ impl<const N: usize, const M: usize> Learner<N, M> {
     }
 
     /// The result and effort scales of the screen's units: 1 and 1 for absolute units; the
-    /// region's largest width and the median stored effort for relative units (each 1 when it
-    /// is 0 or unknown).
+    /// region's largest width (along the axis of an open frontier, the explored width instead)
+    /// and the median stored effort for relative units (each 1 when it is 0 or unknown).
     fn scales(&self) -> (f64, f64) {
         let relative = self.screen().is_some_and(|s| s.units == Units::Relative);
         if !relative {
             return (1.0, 1.0);
         }
         let r = &self.config.region;
-        let width = (0..N).map(|k| r.upper[k] - r.lower[k]).fold(0.0, f64::max);
+        // An open frontier has no region width along its axis: the explored one stands in.
+        let open = match self.config.goal {
+            GoalChoice::OpenFrontier { axis, .. } => Some(axis),
+            _ => None,
+        };
+        let width = (0..N)
+            .map(|k| {
+                if open == Some(k) {
+                    self.table.extent(k).max(r.lower[k]) - r.lower[k]
+                } else {
+                    r.upper[k] - r.lower[k]
+                }
+            })
+            .fold(0.0, f64::max);
         let effort = self.effort_median.median().unwrap_or(0.0);
         (if width > 0.0 { width } else { 1.0 }, if effort > 0.0 { effort } else { 1.0 })
     }

@@ -1,7 +1,7 @@
 //! The parts of our learner that are not the paper's, each against a closed form or a rule
 //! stated in its documentation: the local-linear source on a linear plant (it lands near the
 //! minimum-norm optimum, which random modifications do not), the frontier goal choice, the
-//! hardest-of-k goal, bracketing lookups (exact on a linear plant), random seeds and the RFI
+//! open frontier for a range not known in advance, the hardest-of-k goal, bracketing lookups (exact on a linear plant), random seeds and the RFI
 //! box from the bounds.
 
 // The best entry's action is compared bit for bit.
@@ -97,6 +97,54 @@ fn frontier_goals_lie_just_beyond_the_capability_until_the_range_is_covered() {
     // Uniform once covered: goals below the old frontier appear, across the range.
     assert!(covered_goals.iter().any(|g| *g < 500.0) && covered_goals.iter().any(|g| *g > 2000.0));
     assert!((mean(&covered_goals) - 1250.0).abs() < 200.0, "{}", mean(&covered_goals));
+}
+
+/// The open frontier: a goal lies on [c, c + max(f·|c|, min_step)] with the stated share and
+/// in [lower, c] otherwise, c the largest result seen; the region's upper end is never
+/// consulted, so the capability goes past it. It is saved and restored with the state.
+#[test]
+fn open_frontier_goals_follow_the_capability_past_the_region() {
+    let plant = Linear::<1, 12>::new(100.0, 6.0);
+    let region = Region::new(vec![100.0], vec![1000.0]);
+    let (f, min_step, share) = (0.05, 20.0, 0.5);
+    let goal = GoalChoice::OpenFrontier {
+        axis: 0,
+        step_fraction: f,
+        min_step,
+        frontier_share: share,
+    };
+    let mut l = learner(GfiConfig::paper(), goal.clone(), &plant, region.clone(), 3);
+    let mut p = plant.clone();
+    l.seed(&mut p, &axis_seeds::<12>()).unwrap();
+    let (mut frontier, n) = (0usize, 400usize);
+    for _ in 0..n {
+        let c = l.table().extent(0).max(100.0);
+        let g = l.step(&mut p).unwrap().goal.unwrap()[0];
+        if g >= c {
+            frontier += 1;
+            assert!(g <= c + (f * c).max(min_step), "goal {g}, capability {c}");
+        } else {
+            assert!(g >= 100.0, "goal {g} below the region");
+        }
+    }
+    // A binomial share: 400 draws at 0.5 have a standard deviation of 0.025.
+    let measured = frontier as f64 / n as f64;
+    assert!((measured - share).abs() < 0.07, "frontier share {measured}");
+    assert!(l.table().extent(0) > 1000.0, "capability {} did not pass 1000", l.table().extent(0));
+    let restored = Learner::<1, 12>::from_bytes(&l.to_bytes().unwrap()).unwrap();
+    assert_eq!(restored.config().goal, goal);
+    // Bad parameters are refused before anything runs.
+    for bad in [
+        GoalChoice::OpenFrontier { axis: 0, step_fraction: f, min_step, frontier_share: 1.5 },
+        GoalChoice::OpenFrontier { axis: 0, step_fraction: f, min_step, frontier_share: f64::NAN },
+        GoalChoice::OpenFrontier { axis: 0, step_fraction: 0.0, min_step, frontier_share: 0.5 },
+        GoalChoice::OpenFrontier { axis: 0, step_fraction: f, min_step: -1.0, frontier_share: 0.5 },
+        GoalChoice::OpenFrontier { axis: 1, step_fraction: f, min_step, frontier_share: 0.5 },
+    ] {
+        let mut cfg = LearnerConfig::new(Method::Gfi(GfiConfig::paper()), region.clone(), 1);
+        cfg.goal = bad.clone();
+        assert!(Learner::<1, 12>::new(cfg, plant.bounds()).is_err(), "{bad:?} accepted");
+    }
 }
 
 /// Hardest of k: with a table that reaches only short goals, the goals GFI aims at are, on

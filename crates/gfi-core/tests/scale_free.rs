@@ -111,8 +111,18 @@ fn scaled_results_and_efforts_give_bit_identical_tables() {
         for (k, j) in [(3, -2), (-5, 4), (10, 10)] {
             let base = Bent::<1, 6> { effort_model, k: 0, j: 0 };
             let scaled = Bent::<1, 6> { effort_model, k, j };
-            for goal in [GoalChoice::Uniform, GoalChoice::Frontier { axis: 0, step_fraction: 0.1 }]
-            {
+            // The open frontier's scale is the explored width, which scales with the results
+            // (its min_step is in result units, so it is 0 here).
+            for goal in [
+                GoalChoice::Uniform,
+                GoalChoice::Frontier { axis: 0, step_fraction: 0.1 },
+                GoalChoice::OpenFrontier {
+                    axis: 0,
+                    step_fraction: 0.05,
+                    min_step: 0.0,
+                    frontier_share: 0.5,
+                },
+            ] {
                 let a = learn(GfiConfig::default(), goal.clone(), base, 120);
                 let b = learn(GfiConfig::default(), goal, scaled, 120);
                 assert!(
