@@ -107,12 +107,8 @@ fn open_frontier_goals_follow_the_capability_past_the_region() {
     let plant = Linear::<1, 12>::new(100.0, 6.0);
     let region = Region::new(vec![100.0], vec![1000.0]);
     let (f, min_step, share) = (0.05, 20.0, 0.5);
-    let goal = GoalChoice::OpenFrontier {
-        axis: 0,
-        step_fraction: f,
-        min_step,
-        frontier_share: share,
-    };
+    let goal =
+        GoalChoice::OpenFrontier { axis: 0, step_fraction: f, min_step, frontier_share: share };
     let mut l = learner(GfiConfig::paper(), goal.clone(), &plant, region.clone(), 3);
     let mut p = plant.clone();
     l.seed(&mut p, &axis_seeds::<12>()).unwrap();
