@@ -52,6 +52,6 @@ pub use params::{
     Clamp, CupFace, CupParams, Dissipation, MassModel, RecaptureRule, StickParams, Variant,
 };
 pub use throw::{
-    ACTION_DIM, EVENT_LOG, EventKind, EventLog, FlexConfig, FlexThrower, STEPS, ShapeFrame,
-    ThrowEvent, ThrowReport, ThrowStats,
+    ACTION_DIM, EVENT_LOG, EventKind, EventLog, FlexConfig, FlexThrower, HeldFrame, STEPS,
+    ShapeFrame, ThrowEvent, ThrowReport, ThrowStats, ballistic_landing,
 };

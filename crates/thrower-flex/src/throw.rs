@@ -244,6 +244,35 @@ pub struct ShapeFrame {
     pub attached: bool,
 }
 
+/// The cup at one output time of a held-ball run ([`FlexThrower::held_ball`]): the ball kept in
+/// the cup, release and recapture suppressed (the paper's §4.2 study of the release time).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct HeldFrame {
+    /// Time (s, schedule clock: the first setpoint starts at 0).
+    pub t: f64,
+    /// The cup's position r_N (m, throw plane), which the ball shares.
+    pub cup: [f64; 2],
+    /// The cup's velocity ṙ_N (m/s), which the ball shares.
+    pub velocity: [f64; 2],
+    /// F·n (N): the cup's push on the ball along its axis; negative where the real cup would
+    /// have to pull (the ball would have left it).
+    pub normal_force: f64,
+    /// Where the ball would land if released here with the cup's state (mm, the forward
+    /// coordinate, as [`ThrowReport::landing_mm`]; closed-form flight, no drag).
+    pub landing_mm: f64,
+    /// When it would land (s).
+    pub landing_time: f64,
+}
+
+/// Where a ball released at `p` (m) with velocity `v` (m/s) at time `t0` lands on the floor
+/// y = 0 under gravity `g`, without drag: (forward coordinate x (m), landing time (s)). A ball
+/// at or below the floor lands at once.
+pub fn ballistic_landing(p: [f64; 2], v: [f64; 2], t0: f64, g: f64) -> ([f64; 2], f64) {
+    let f = Flight { p, v, t0, g };
+    let t = f.landing_time();
+    (f.at(t).0, t)
+}
+
 /// Integrator work of one throw, summed over its phases.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct ThrowStats {
@@ -796,6 +825,160 @@ impl<const N: usize> FlexThrower<N> {
         report.shape = shape;
         Ok(report)
     }
+}
+
+impl<const N: usize> FlexThrower<N> {
+    /// The paper's max-throw study (§4.2): `action` executed with release and recapture
+    /// suppressed — the ball rides in the cup for the whole horizon — and, at every output
+    /// time (the `output_interval` grid from the start of the motion over the horizon), the
+    /// cup's state and the ballistic landing of a release there. The paper "calculated the
+    /// ballistic trajectory for release at the end of each time step and saved the longest".
+    /// Allocates the frames; the limit policy applies as in [`FlexThrower::throw`].
+    pub fn held_ball(&mut self, action: &[f64; ACTION_DIM]) -> Result<Vec<HeldFrame>, FlexError> {
+        let times = std::mem::take(&mut self.out_times);
+        let out = self.held_ball_at(action, &times);
+        self.out_times = times;
+        out
+    }
+
+    /// [`FlexThrower::held_ball`] at the given times (s, schedule clock; non-decreasing,
+    /// within the motion's start and the horizon).
+    pub fn held_ball_at(
+        &mut self,
+        action: &[f64; ACTION_DIM],
+        times: &[f64],
+    ) -> Result<Vec<HeldFrame>, FlexError> {
+        check_action(action)?;
+        let span = (self.base.span().0, self.base.span().0 + self.config.horizon);
+        let mut prev = span.0;
+        for &t in times {
+            if !(t.is_finite() && t >= prev && t <= span.1) {
+                return Err(FlexError::InvalidParameter {
+                    name: "held-ball time",
+                    value: t,
+                    reason: "times must be finite, non-decreasing and within the horizon",
+                });
+            }
+            prev = t;
+        }
+        let schedule = self.base.schedule_mut();
+        schedule.set_setpoints(action)?;
+        let limited = schedule.enforce_limits_counted(&self.limits, self.config.limit_policy);
+        self.base.refresh();
+        limited.map_err(limit_error)?;
+        let end = times.last().copied().unwrap_or(span.0);
+        if self.chain.first() == 1 {
+            held::<N, 1, _>(
+                &self.config,
+                &self.chain,
+                &self.base,
+                Free(self.y0),
+                span.0,
+                end,
+                times,
+            )
+        } else {
+            held::<N, 0, _>(
+                &self.config,
+                &self.chain,
+                &self.base,
+                Free(self.y0),
+                span.0,
+                end,
+                times,
+            )
+        }
+    }
+}
+
+/// Records the cup at the requested times of a held-ball run.
+struct HeldRecorder<'a, const N: usize, const F: usize, B> {
+    chain: &'a Chain<N>,
+    base: &'a B,
+    gravity: f64,
+    times: &'a [f64],
+    next: usize,
+    frames: Vec<HeldFrame>,
+    scratch: Free<N, F>,
+}
+
+impl<const N: usize, const F: usize, B: BaseMotion> HeldRecorder<'_, N, F, B> {
+    fn record(&mut self, t: f64, y: &ChainState<N>) {
+        let b = self.base.state(t);
+        let (cup, velocity, _) = self.chain.tip(&b, y);
+        let normal_force = self.chain.evaluate(&b, y, true).normal_force;
+        let (landing, landing_time) = ballistic_landing(cup, velocity, t, self.gravity);
+        self.frames.push(HeldFrame {
+            t,
+            cup,
+            velocity,
+            normal_force,
+            landing_mm: 1000.0 * landing[0],
+            landing_time,
+        });
+    }
+}
+
+impl<const N: usize, const F: usize, B: BaseMotion> Observer<Free<N, F>>
+    for HeldRecorder<'_, N, F, B>
+{
+    fn wants_dense(&self) -> bool {
+        true
+    }
+    fn start(&mut self, t0: f64, y0: &Free<N, F>) -> Control {
+        while self.next < self.times.len() && self.times[self.next] <= t0 {
+            self.record(self.times[self.next], &y0.0);
+            self.next += 1;
+        }
+        Control::Continue
+    }
+    fn step(&mut self, step: &Step<'_, Free<N, F>>) -> Control {
+        while self.next < self.times.len() && self.times[self.next] <= step.t {
+            let t = self.times[self.next];
+            let mut s = self.scratch;
+            if step.state_at(t, &mut s) {
+                self.record(t, &s.0);
+            }
+            self.next += 1;
+        }
+        Control::Continue
+    }
+}
+
+/// The held-ball integration: the ball attached throughout, from the rest state `y0` at `t0`
+/// to `t1`, recording the cup at `times`.
+fn held<const N: usize, const F: usize, B: BaseMotion>(
+    config: &FlexConfig,
+    chain: &Chain<N>,
+    base: &B,
+    y0: Free<N, F>,
+    t0: f64,
+    t1: f64,
+    times: &[f64],
+) -> Result<Vec<HeldFrame>, FlexError> {
+    let mut recorder = HeldRecorder {
+        chain,
+        base,
+        gravity: config.gravity,
+        times,
+        next: 0,
+        frames: Vec::with_capacity(times.len()),
+        scratch: y0,
+    };
+    let mut y = y0;
+    if t1 > t0 {
+        let mut system = |tt: f64, yy: &Free<N, F>, dy: &mut Free<N, F>| {
+            chain.rhs(&base.state(tt), &yy.0, &mut dy.0, true);
+        };
+        let mut solver = Dopri5::new(config.dopri_options(None), &y)
+            .map_err(|source| FlexError::Integration { phase: Phase::Attached, t: t0, source })?;
+        solver
+            .solve(&mut system, t0, &mut y, t1, &mut recorder)
+            .map_err(|source| FlexError::Integration { phase: Phase::Attached, t: t0, source })?;
+    } else {
+        recorder.start(t0, &y);
+    }
+    Ok(recorder.frames)
 }
 
 /// Names the PUMA joint of a limit error of the two-joint schedule.
