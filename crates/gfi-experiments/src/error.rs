@@ -22,6 +22,9 @@ pub enum ExperimentError {
     /// The thrower layer failed.
     #[error(transparent)]
     Throw(#[from] thrower_rigid::ThrowError),
+    /// The flexible thrower failed (a bad configuration, or a model that cannot be built).
+    #[error(transparent)]
+    Flex(#[from] thrower_flex::FlexError),
     /// An experiment setting is out of range.
     #[error("invalid experiment setting {name} = {value}")]
     InvalidConfig {

@@ -8,6 +8,8 @@
 //! - [`single`]: one learner on one task: run, resume, evaluate (the `gfi` tool's commands).
 //! - [`runner`]: what every experiment shares (parallel bit-reproducible jobs, progress, the
 //!   worker pool, the output directory).
+//! - [`sim2real`]: the paper's §4.3, learning on a "real" plant in another process with
+//!   mental practice on a calibrated crude model, against learning on it alone.
 //! - [`protocol`]: plants in other processes, speaking JSON lines (`docs/plant-protocol.md`).
 //! - [`persist`]: crash-safe files for learner checkpoints.
 
@@ -17,6 +19,7 @@ pub mod plots;
 pub mod protocol;
 pub mod report;
 pub mod runner;
+pub mod sim2real;
 pub mod single;
 pub mod table2;
 

@@ -441,13 +441,25 @@ pub fn drive<const N: usize, const M: usize>(
     trials: u64,
     state: &Path,
 ) -> Result<(), ExperimentError> {
-    save_learner(learner, state)?;
+    drive_with(learner, plant, trials, Some(state))
+}
+
+/// [`drive`] with the checkpoints optional (`None`: an experiment that keeps its learners in
+/// memory and reruns from its seed instead).
+pub fn drive_with<const N: usize, const M: usize>(
+    learner: &mut Learner<N, M>,
+    plant: &mut ProtocolPlant<N, M>,
+    trials: u64,
+    state: Option<&Path>,
+) -> Result<(), ExperimentError> {
+    let save = |l: &Learner<N, M>| state.map_or(Ok(()), |p| save_learner(l, p));
+    save(learner)?;
     while learner.iteration() < trials {
         let p = learner.propose(plant)?;
-        save_learner(learner, state)?;
+        save(learner)?;
         let outcome = plant.trial(p.id, &p.action)?;
         learner.record(p.id, outcome)?;
-        save_learner(learner, state)?;
+        save(learner)?;
     }
     Ok(())
 }
@@ -462,6 +474,16 @@ pub fn seed<const N: usize, const M: usize>(
     random: usize,
     state: &Path,
 ) -> Result<(), ExperimentError> {
+    seed_with(learner, plant, random, Some(state))
+}
+
+/// [`seed`] with the checkpoints optional.
+pub fn seed_with<const N: usize, const M: usize>(
+    learner: &mut Learner<N, M>,
+    plant: &mut ProtocolPlant<N, M>,
+    random: usize,
+    state: Option<&Path>,
+) -> Result<(), ExperimentError> {
     let teacher = plant.seeds();
     let total = if teacher.is_empty() { random } else { teacher.len() };
     while (learner.iteration() as usize) < total {
@@ -469,7 +491,9 @@ pub fn seed<const N: usize, const M: usize>(
         let action = if teacher.is_empty() { learner.uniform_action() } else { teacher[k] };
         let outcome = plant.trial(learner.iteration() + 1, &action)?;
         learner.record_seed(action, outcome)?;
-        save_learner(learner, state)?;
+        if let Some(p) = state {
+            save_learner(learner, p)?;
+        }
     }
     Ok(())
 }

@@ -16,7 +16,7 @@ use std::time::Instant;
 use clap::{Parser, Subcommand};
 use gfi_experiments::single::{self, LearnerKind, RunOptions, Task};
 use gfi_experiments::table2::{self, Table2Config};
-use gfi_experiments::{ExperimentError, protocol, report, runner};
+use gfi_experiments::{ExperimentError, protocol, report, runner, sim2real};
 
 /// Exit status for a closed standard output.
 const EXIT_CLOSED_PIPE: u8 = 141;
@@ -161,6 +161,38 @@ enum Command {
         /// Replace an existing file at --out.
         #[arg(long)]
         force: bool,
+    },
+    /// The paper's §4.3: learning on a "real" plant in another process (gfi-reality) with and
+    /// without mental practice on a calibrated crude model; writes results.json, report.md and
+    /// the figures into the output directory and prints the report.
+    SimToReal {
+        /// The quick variant (2 runs, 40 real trials, 2 rounds of 300 simulated trials).
+        #[arg(long)]
+        quick: bool,
+        /// Runs (seeds), overriding the variant's.
+        #[arg(long, value_parser = count, allow_negative_numbers = true)]
+        runs: Option<usize>,
+        /// Master seed.
+        #[arg(long, value_parser = non_negative_integer, allow_negative_numbers = true)]
+        seed: Option<u64>,
+        /// Output directory.
+        #[arg(long, default_value = "target/sim-to-real")]
+        out: PathBuf,
+        /// The real plant's program (default: gfi-reality beside this program).
+        #[arg(long)]
+        reality: Option<PathBuf>,
+        /// Worker threads; 0 or absent: one per core.
+        #[arg(long, value_parser = count, allow_negative_numbers = true)]
+        threads: Option<usize>,
+        /// Revision recorded in the report.
+        #[arg(long, default_value = "unknown")]
+        revision: String,
+        /// The whole configuration as JSON (see --print-config), before the flags above.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Print the configuration as JSON and exit.
+        #[arg(long)]
+        print_config: bool,
     },
     /// Learn on a plant in another process that speaks the plant protocol (JSON lines on its
     /// standard input and output; docs/plant-protocol.md). The state is saved after every
@@ -354,6 +386,73 @@ fn run(command: Command) -> Result<(), Stop> {
             print_summary(&single::resume(&state, out.as_deref(), trials, checkpoint_every, force)?)
         }
         Command::Evaluate { state } => print_summary(&single::evaluate(&state)?),
+        Command::SimToReal {
+            quick,
+            runs,
+            seed,
+            out,
+            reality,
+            threads,
+            revision,
+            config,
+            print_config,
+        } => {
+            let mut cfg = match &config {
+                Some(path) => {
+                    let text = std::fs::read_to_string(path)
+                        .map_err(|e| Stop::Failed(format!("read {}: {e}", path.display())))?;
+                    serde_json::from_str::<sim2real::SimToRealConfig>(&text).map_err(|e| {
+                        Stop::Failed(format!(
+                            "{}: not a sim-to-real configuration: {e}",
+                            path.display()
+                        ))
+                    })?
+                }
+                None if quick => sim2real::SimToRealConfig::quick(),
+                None => sim2real::SimToRealConfig::full(),
+            };
+            if let Some(r) = runs {
+                cfg.runs = r;
+            }
+            if let Some(s) = seed {
+                cfg.master_seed = s;
+            }
+            cfg.validate()?;
+            if print_config {
+                let json = serde_json::to_string_pretty(&cfg)
+                    .map_err(|e| Stop::Failed(format!("cannot encode the configuration: {e}")))?;
+                return say(&format!("{json}\n"));
+            }
+            let reality = match reality {
+                Some(program) => sim2real::RealityCommand { program, args: Vec::new() },
+                None => sim2real::RealityCommand::beside_current_exe()?,
+            };
+            if !reality.program.is_file() {
+                return Err(Stop::Failed(format!(
+                    "no real plant at {} (build it: cargo build --release -p flex-reality, or pass --reality)",
+                    reality.program.display()
+                )));
+            }
+            let dir = runner::OutputDir::prepare(&out)?;
+            for p in dir.removed_stale() {
+                note(&format!("removed a stale temporary file of a killed run: {}", p.display()));
+            }
+            let start = Instant::now();
+            let bar = runner::progress_bar(sim2real::job_count(&cfg), "runs");
+            let result = runner::in_pool(threads, || {
+                sim2real::run_with_progress(&cfg, &reality, &|| bar.inc(1))
+            })?;
+            bar.finish_and_clear();
+            let t = result?;
+            let wall = start.elapsed().as_secs_f64();
+            sim2real::write_outputs(&t, &out, &revision, wall)?;
+            say(&sim2real::markdown(&t, &revision, wall))?;
+            note(&format!(
+                "wrote {d}/results.json, {d}/report.md and the figures in {wall:.1} s",
+                d = out.display()
+            ));
+            Ok(())
+        }
         Command::Plant {
             command,
             args,

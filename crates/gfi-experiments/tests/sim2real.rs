@@ -1,0 +1,39 @@
+//! The calibration recovers known scales: throws "measured" on the crude model itself with
+//! gravity, ball mass and time scaled are fitted back to those scales, with errors near zero
+//! after the fit and the uncertainty and conditioning reported.
+
+use gfi_experiments::sim2real::{CrudeModel, Scales, SimToRealConfig, calibrate};
+
+fn ramp(f: f64, g: f64) -> [f64; 12] {
+    let v = [50f64.to_radians(), 65f64.to_radians()];
+    std::array::from_fn(|i| {
+        let k = (i % 6 + 1) as f64 / 6.0;
+        if i < 6 { f * v[0] * k } else { g * v[1] * k }
+    })
+}
+
+#[test]
+fn calibration_recovers_the_scales_that_made_the_throws() {
+    let model = CrudeModel::new(SimToRealConfig::full().crude());
+    let truth = Scales { gravity: 0.8, ball_mass: 0.9, time: 1.05, damping: 1.0 };
+    let mut world = model.thrower(&truth).unwrap();
+    let commands: Vec<[f64; 12]> =
+        [(0.5, 0.5), (0.55, 0.6), (0.6, 0.5), (0.65, 0.7), (0.7, 0.6), (0.5, 0.7)]
+            .map(|(f, g)| ramp(f, g))
+            .to_vec();
+    let throws: Vec<([f64; 12], f64)> =
+        commands.iter().filter_map(|a| world.landing(a).map(|d| (*a, d))).collect();
+    assert!(throws.len() >= 5, "{} throws landed", throws.len());
+    let (fit, held) = throws.split_at(5);
+    let c = calibrate(&model, fit, held, false).unwrap();
+    assert!(c.error_before_cm > 5.0, "the uncalibrated model is off: {} cm", c.error_before_cm);
+    // The throws were made with the default tolerance and are fitted at 1e-10: their landings
+    // differ by the integration error only (well under a millimetre).
+    assert!(c.error_after_cm < 0.05, "after: {} cm ({:?})", c.error_after_cm, c.scales);
+    assert!(c.held_out_after_cm < 0.05, "held out after: {} cm", c.held_out_after_cm);
+    for (got, want) in [(c.scales.gravity, 0.8), (c.scales.ball_mass, 0.9), (c.scales.time, 1.05)] {
+        assert!((got - want).abs() < 1e-3 * want, "{:?}", c.scales);
+    }
+    assert!(c.condition.is_finite() && c.condition >= 1.0);
+    assert!(c.std_errors.gravity.is_finite() && c.std_errors.gravity < 1e-2);
+}
