@@ -42,8 +42,13 @@ fn reality_config() -> FlexConfig {
     let mut stick = StickParams::steel_strip(0.9, 0.030, 0.00125, SEGMENTS);
     stick.variant = Variant::C2k;
     stick.dissipation = Dissipation::FirstModeRatio { zeta: 0.035 };
-    // A block softer than the stick's own clamp spring 2k (k = N·EI/L ≈ 6.5 N·m/rad here).
-    stick.clamp = Clamp::Block { stiffness: 6.0, damping: 0.004 };
+    // The block: 30 N·m/rad in series with the stick's clamp spring 2k (k = N·EI/L ≈ 7.5
+    // N·m/rad here), which softens the clamp by a third. Chosen so that the uncalibrated crude
+    // model misses this plant's smooth ramps by about 33 cm on average (measured 33.0 cm on 20
+    // ramps at 0.40–0.78 of the limit; 61 cm on random forward commands), the paper's
+    // uncalibrated error on its five calibration throws. A softer block (6 N·m/rad) made it
+    // 45 cm, no block 25 cm: the free first segment alone differs from the paper's imposed one.
+    stick.clamp = Clamp::Block { stiffness: 30.0, damping: 0.004 };
     FlexConfig {
         stick,
         ball_mass: 0.0585,
