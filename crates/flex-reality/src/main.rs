@@ -42,8 +42,8 @@ fn reality_config() -> FlexConfig {
     let mut stick = StickParams::steel_strip(0.9, 0.030, 0.00125, SEGMENTS);
     stick.variant = Variant::C2k;
     stick.dissipation = Dissipation::FirstModeRatio { zeta: 0.035 };
-    // The block: 30 N·m/rad in series with the stick's clamp spring 2k (k = N·EI/L ≈ 7.5
-    // N·m/rad here), which softens the clamp by a third. Chosen so that the uncalibrated crude
+    // The block: 30 N·m/rad in series with the stick's clamp spring 2k (k = N·EI/L ≈ 6.5
+    // N·m/rad here, so 2k ≈ 13), which softens the clamp from 13 to 9.1 N·m/rad. Chosen so that the uncalibrated crude
     // model misses this plant's smooth ramps by about 33 cm on average (measured 33.0 cm on 20
     // ramps at 0.40–0.78 of the limit; 61 cm on random forward commands), the paper's
     // uncalibrated error on its five calibration throws. A softer block (6 N·m/rad) made it
