@@ -4,6 +4,8 @@
 //! - [`table2`]: the paper's Table 2 (rigid throwers; Opt, GFI with and without range
 //!   expansion, RFI, Moore, RFI catch-up), many seeds per cell, parallel and bit-reproducible.
 //! - [`report`]: the JSON results file and the Markdown report beside the paper's numbers.
+//! - [`puma`]: the flexible PUMA (§3.2, §4.2) on `thrower-flex`: GFI, Moore and RFI from three
+//!   teacher throws into a range not known in advance, the whip, the max-throw study.
 //! - [`plots`]: learning curves, effort against distance, action profiles (PNG and SVG).
 //! - [`single`]: one learner on one task: run, resume, evaluate (the `gfi` tool's commands).
 //! - [`runner`]: what every experiment shares (parallel bit-reproducible jobs, progress, the
@@ -17,6 +19,7 @@ mod error;
 pub mod persist;
 pub mod plots;
 pub mod protocol;
+pub mod puma;
 pub mod report;
 pub mod runner;
 pub mod sim2real;

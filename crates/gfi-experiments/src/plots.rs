@@ -6,6 +6,10 @@
 //! colour blindness); interquartile bands; a log axis with ticks at decades; integer ticks for
 //! step axes; and the legend in a panel of its own beside the plot, never over the data.
 //!
+//! For the flexible PUMA (`crate::puma`): the stick's shape with the ball's path on equal
+//! scales, joint-velocity profiles as steps, the learned range against iterations, and the
+//! max-throw study's distance against release time.
+//!
 //! For Table 2: learning curves (performance against tries, log axis, mean with the band of the
 //! middle half of the runs, Opt as a line), the learned table's effort against distance beside
 //! the optimum (1-d rows), and the learned 1-d joint-velocity profiles as steps.
@@ -137,7 +141,7 @@ pub(crate) struct Chart {
     pub x_axis: XAxis,
     /// Bands, drawn under the series.
     pub bands: Vec<Band>,
-    /// Series.
+    /// Series (one with an empty name is drawn but has no line in the legend).
     pub series: Vec<Series>,
 }
 
@@ -363,7 +367,7 @@ where
         area.draw(&Text::new(b.name.clone(), (x + 42, y - 8), font.clone())).map_err(plot_err)?;
         y += step;
     }
-    for s in &chart.series {
+    for s in chart.series.iter().filter(|s| !s.name.is_empty()) {
         let st = s.style;
         let stroke = st.color.stroke_width(2);
         if s.kind != Kind::Points {
@@ -391,6 +395,43 @@ where
         y += step;
     }
     Ok(())
+}
+
+/// An invisible series (no marker, no legend line) whose two corners widen the narrower of
+/// the data ranges of `series` about its centre so that both axes get the same scale (a
+/// metre as long across as up, for drawings of the stick); a floor at y = 0 stays the bottom
+/// edge. For linear axes.
+pub(crate) fn equal_aspect_frame(series: &[Series]) -> Option<Series> {
+    let pts =
+        series.iter().flat_map(|s| s.points.iter()).filter(|p| p.0.is_finite() && p.1.is_finite());
+    let (mut x0, mut x1, mut y0, mut y1) =
+        (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    for &(x, y) in pts {
+        (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+    }
+    if !(x0.is_finite() && y0.is_finite()) {
+        return None;
+    }
+    // The plot area in pixels: the figure less the legend, the label areas and the margins.
+    let w = f64::from(SIZE.0 - LEGEND_WIDTH - 70 - 24);
+    let h = f64::from(SIZE.1 - 44 - 30 - 24);
+    // The chart starts a non-negative y axis at 0 (and pads the top by 6 %, which this
+    // leaves as it is).
+    let y0 = if y0 >= 0.0 { 0.0 } else { y0 };
+    let per_px = ((x1 - x0) / w).max((y1 - y0) / h).max(1e-12);
+    let cx = 0.5 * (x0 + x1);
+    let (ya, yb) = if y0 == 0.0 {
+        (0.0, per_px * h)
+    } else {
+        let cy = 0.5 * (y0 + y1);
+        (cy - 0.5 * per_px * h, cy + 0.5 * per_px * h)
+    };
+    Some(Series {
+        name: String::new(),
+        points: vec![(cx - 0.5 * per_px * w, ya), (cx + 0.5 * per_px * w, yb)],
+        style: Style { color: COLORS[7], dashed: false, marker: Marker::None },
+        kind: Kind::Points,
+    })
 }
 
 /// The PNG encoding of an RGB8 image.

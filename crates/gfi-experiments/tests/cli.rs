@@ -76,6 +76,9 @@ fn negative_numbers_get_the_same_message_with_and_without_equals() {
     }
     let spaced = msg(&["table2", "--runs", "-1"]);
     assert_eq!(spaced, msg(&["table2", "--runs=-1"]));
+    let spaced = msg(&["puma", "--iterations", "-1"]);
+    assert_eq!(spaced, msg(&["puma", "--iterations=-1"]));
+    assert!(spaced.contains("`-1` is not a non-negative integer"), "{spaced}");
 }
 
 /// The three ways output can fail: a pipe whose reader is gone, standard output on a full
@@ -165,6 +168,10 @@ fn no_subcommand_panics_on_a_closed_pipe_or_a_full_device() {
                 "--out",
                 &path("t2"),
             ]),
+        ));
+        cases.push((
+            fault,
+            owned(&["puma", "--quick", "--runs", "1", "--iterations", "3", "--out", &path("puma")]),
         ));
     }
     // Start every case (the Table 2 ones take seconds each), then collect them.
@@ -286,6 +293,8 @@ fn nothing_is_created_before_the_arguments_are_checked() {
         vec!["table2", "--seed-elbow-ratio", "1e6", "--out"],
         vec!["table2", "--are-step", "0", "--out"],
         vec!["table2", "--catch-up-max", "100", "--out"],
+        vec!["puma", "--runs", "0", "--out"],
+        vec!["puma", "--iterations", "0", "--out"],
     ] {
         let out = gfi().args(&args).arg(&nested).output().unwrap();
         assert!(!out.status.success(), "{args:?}");

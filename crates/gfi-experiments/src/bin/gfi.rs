@@ -16,7 +16,7 @@ use std::time::Instant;
 use clap::{Parser, Subcommand};
 use gfi_experiments::single::{self, LearnerKind, RunOptions, Task};
 use gfi_experiments::table2::{self, Table2Config};
-use gfi_experiments::{ExperimentError, protocol, report, runner, sim2real};
+use gfi_experiments::{ExperimentError, protocol, puma, report, runner, sim2real};
 
 /// Exit status for a closed standard output.
 const EXIT_CLOSED_PIPE: u8 = 141;
@@ -116,6 +116,39 @@ enum Command {
         /// Teacher seeds' elbow ramp as a multiple of the shoulder ramp.
         #[arg(long, value_parser = number, allow_negative_numbers = true)]
         seed_elbow_ratio: Option<f64>,
+    },
+    /// The flexible PUMA (the paper's §3.2 and §4.2) on the thrower-flex model: GFI, Moore and
+    /// random fill-in from three teacher throws into a range not known in advance, the whip, the
+    /// max-throw study; writes results.json, report.md and the figures into the output
+    /// directory and prints the report.
+    Puma {
+        /// The quick variant (2 runs of 30 iterations, small searches, two damping values).
+        #[arg(long)]
+        quick: bool,
+        /// Runs per learner (overrides the variant's).
+        #[arg(long, value_parser = count, allow_negative_numbers = true)]
+        runs: Option<usize>,
+        /// Learning iterations after the teachers (overrides the variant's).
+        #[arg(long, value_parser = non_negative_integer, allow_negative_numbers = true)]
+        iterations: Option<u64>,
+        /// Master seed.
+        #[arg(long, value_parser = non_negative_integer, allow_negative_numbers = true)]
+        seed: Option<u64>,
+        /// Output directory (created; checked writable before the run starts).
+        #[arg(long, default_value = "target/puma")]
+        out: PathBuf,
+        /// Revision recorded in the report.
+        #[arg(long, default_value = "unknown")]
+        revision: String,
+        /// Worker threads; 0 or absent: one per core. Results do not depend on it.
+        #[arg(long, value_parser = count, allow_negative_numbers = true)]
+        threads: Option<usize>,
+        /// The whole configuration as JSON (see --print-config), before the flags above.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Print the configuration the other flags give, as JSON, and exit without running.
+        #[arg(long)]
+        print_config: bool,
     },
     /// Run one learner on one task and save its state.
     Run {
@@ -343,6 +376,66 @@ fn table2_command(a: Table2Args) -> Result<(), Stop> {
     Ok(())
 }
 
+/// The settings of `gfi puma`.
+struct PumaArgs {
+    quick: bool,
+    runs: Option<usize>,
+    iterations: Option<u64>,
+    seed: Option<u64>,
+    out: PathBuf,
+    revision: String,
+    threads: Option<usize>,
+    config: Option<PathBuf>,
+    print_config: bool,
+}
+
+fn puma_command(a: PumaArgs) -> Result<(), Stop> {
+    let mut cfg = match &a.config {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| Stop::Failed(format!("read {}: {e}", path.display())))?;
+            serde_json::from_str::<puma::PumaConfig>(&text).map_err(|e| {
+                Stop::Failed(format!("{}: not a flexible-PUMA configuration: {e}", path.display()))
+            })?
+        }
+        None if a.quick => puma::PumaConfig::quick(),
+        None => puma::PumaConfig::full(),
+    };
+    if let Some(r) = a.runs {
+        cfg.runs = r;
+    }
+    if let Some(n) = a.iterations {
+        cfg.iterations = n;
+    }
+    if let Some(s) = a.seed {
+        cfg.master_seed = s;
+    }
+    // Settings first, then the directory, then the run.
+    cfg.validate()?;
+    if a.print_config {
+        let json = serde_json::to_string_pretty(&cfg)
+            .map_err(|e| Stop::Failed(format!("cannot encode the configuration: {e}")))?;
+        return say(&format!("{json}\n"));
+    }
+    let dir = runner::OutputDir::prepare(&a.out)?;
+    for p in dir.removed_stale() {
+        note(&format!("removed a stale temporary file of a killed run: {}", p.display()));
+    }
+    let start = Instant::now();
+    let bar = runner::progress_bar(puma::job_count(&cfg), "jobs");
+    let result = runner::in_pool(a.threads, || puma::run_with_progress(&cfg, &|| bar.inc(1)))?;
+    bar.finish_and_clear();
+    let p = result?;
+    let wall = start.elapsed().as_secs_f64();
+    puma::write_outputs(&p, &a.out, &a.revision, wall)?;
+    say(&puma::markdown(&p, &a.revision, wall))?;
+    note(&format!(
+        "wrote {d}/results.json, {d}/report.md and the figures in {wall:.1} s",
+        d = a.out.display()
+    ));
+    Ok(())
+}
+
 fn run(command: Command) -> Result<(), Stop> {
     match command {
         Command::Table2 {
@@ -369,6 +462,27 @@ fn run(command: Command) -> Result<(), Stop> {
             print_config,
             are_step,
             seed_elbow_ratio,
+        }),
+        Command::Puma {
+            quick,
+            runs,
+            iterations,
+            seed,
+            out,
+            revision,
+            threads,
+            config,
+            print_config,
+        } => puma_command(PumaArgs {
+            quick,
+            runs,
+            iterations,
+            seed,
+            out,
+            revision,
+            threads,
+            config,
+            print_config,
         }),
         Command::Run { task, learner, trials, seed, out, checkpoint_every, force } => {
             let opts = RunOptions {
