@@ -3,6 +3,9 @@
 //! learned-range definition on constructed landings; the teachers land where they were aimed;
 //! the references and the study keep their stated invariants.
 
+// Commands and curve points are compared bit for bit: they are pure functions of the inputs.
+#![allow(clippy::float_cmp)]
+
 use gfi_experiments::puma::{
     PumaConfig, PumaLearner, Strategy, Thrower, classify, learned_range, ramp, run, teachers,
 };
