@@ -195,20 +195,20 @@ fn teachers_are_smooth_ramps_that_land_where_they_were_aimed() {
 #[test]
 fn bad_settings_are_refused_before_anything_runs() {
     let base = tiny();
-    let cases: Vec<Box<dyn Fn(&mut PumaConfig)>> = vec![
-        Box::new(|c| c.runs = 0),
-        Box::new(|c| c.iterations = 0),
-        Box::new(|c| c.checkpoint_every = 0),
-        Box::new(|c| c.teacher_targets.clear()),
-        Box::new(|c| c.teacher_targets[0] = f64::NAN),
-        Box::new(|c| c.accuracy = 0.0),
-        Box::new(|c| c.min_reversal = 1.5),
-        Box::new(|c| c.monotone.starts = 0),
-        Box::new(|c| c.monotone.final_step = 2.0),
-        Box::new(|c| c.damping = vec![1.0]),
-        Box::new(|c| c.horizon = -1.0),
-        Box::new(|c| c.region_upper = 100.0),
-        Box::new(|c| c.gfi_paper.local_sigma_fraction = 0.0),
+    let cases: &[fn(&mut PumaConfig)] = &[
+        |c| c.runs = 0,
+        |c| c.iterations = 0,
+        |c| c.checkpoint_every = 0,
+        |c| c.teacher_targets.clear(),
+        |c| c.teacher_targets[0] = f64::NAN,
+        |c| c.accuracy = 0.0,
+        |c| c.min_reversal = 1.5,
+        |c| c.monotone.starts = 0,
+        |c| c.monotone.final_step = 2.0,
+        |c| c.damping = vec![1.0],
+        |c| c.horizon = -1.0,
+        |c| c.region_upper = 100.0,
+        |c| c.gfi_paper.local_sigma_fraction = 0.0,
     ];
     for (i, f) in cases.iter().enumerate() {
         let mut c = base.clone();
