@@ -144,8 +144,8 @@ pub struct PumaConfig {
 }
 
 impl PumaConfig {
-    /// The full run: 20 runs of 100 iterations per learner, 40 000 random commands, a monotone
-    /// search of 4000 samples and 8 compass searches, six damping values.
+    /// The full run: 20 runs of 100 iterations per learner, 100 000 random commands, a
+    /// monotone search of 8000 samples and 8 compass searches, six damping values.
     pub fn full() -> Self {
         let ours = GfiConfig::default();
         let mut diagnostic = ours.clone();
@@ -173,13 +173,13 @@ impl PumaConfig {
             grid_step: 10.0,
             min_reversal: 0.1,
             monotone: MonotoneSearch {
-                samples: 4000,
+                samples: 8000,
                 starts: 8,
                 initial_step: 0.25,
-                final_step: 1.0 / 64.0,
-                max_throws: 3000,
+                final_step: 1.0 / 128.0,
+                max_throws: 4000,
             },
-            random_search: 40_000,
+            random_search: 100_000,
             damping: vec![0.0, 0.005, 0.01, 0.02, 0.05, 0.1],
             timing_trials: 2000,
         }
