@@ -363,6 +363,14 @@ impl PumaLearner {
         }
     }
 
+    /// A short name for figure legends.
+    pub fn short_label(self) -> &'static str {
+        match self {
+            PumaLearner::GfiDiagnostic => "ours − effort screen",
+            other => other.label(),
+        }
+    }
+
     /// Whether this is one of the two GFI configurations the experiment is about.
     pub fn is_gfi(self) -> bool {
         matches!(self, PumaLearner::GfiPaper | PumaLearner::GfiOurs)

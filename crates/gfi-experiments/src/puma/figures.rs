@@ -109,20 +109,20 @@ fn learned_range(p: &Puma) -> Chart {
         let style = Style::nth(i);
         x_end = s.curve.last().map_or(x_end, |(n, _)| x_end.max(*n as f64));
         bands.push(Band {
-            name: format!("{}: middle half", r.learner.label()),
+            name: format!("{}: middle half", r.learner.short_label()),
             points: s.curve.iter().map(|(n, c)| (*n as f64, c.q25, c.q75)).collect(),
             color: style.color,
         });
         series.push(Series {
-            name: format!("{} (mean of {})", r.learner.label(), r.runs.len()),
+            name: format!("{} (mean of {})", r.learner.short_label(), r.runs.len()),
             points: s.curve.iter().map(|(n, c)| (*n as f64, c.mean)).collect(),
             style,
             kind: Kind::Line,
         });
     }
     for (name, d, c) in [
-        ("best monotone throw", p.best_monotone.best.landing, 6),
-        ("random search's longest", p.random_ceiling.best.landing, 7),
+        ("best monotone", p.best_monotone.best.landing, 6),
+        ("random search", p.random_ceiling.best.landing, 7),
     ] {
         series.push(Series {
             name: format!("{name}: {d:.0} mm"),
@@ -160,9 +160,9 @@ fn max_throw(p: &Puma, m: usize) -> Option<Chart> {
         })
         .collect();
     Some(Chart {
-        title: format!("Held-ball release time study: {}", mt.motion),
+        title: format!("Held ball, released at each 20 ms step: {}", mt.motion),
         x_label: "release time (s; the setpoints run from 0 to 1.2 s)".into(),
-        y_label: "landing of a release there (mm)".into(),
+        y_label: "landing of a release there (mm; legend: the best, when)".into(),
         x_axis: XAxis::Linear,
         bands: Vec::new(),
         series,
