@@ -14,9 +14,14 @@ tasks:
   reproduce-table2 [--quick] [--runs N] [--out DIR]
                      the paper's Table 2: builds gfi-experiments in release and runs it;
                      writes DIR/results.json and DIR/report.md (default target/table2)
-  regress            the quick Table 2 against fixtures/table2_quick.json (stated tolerances)
-  bless              rewrites fixtures/table2_quick.json from a quick run (the only writer)
+  regress            the quick variants (Table 2, sim-to-real) against fixtures/*_quick.json
+  bless              rewrites those fixtures from quick runs (the only writer)
   ci                 what .ci/run runs: fmt check, clippy -D warnings, tests, regress
+  sim-to-real [--quick] [--runs N] [--out DIR]
+                     the paper's §4.3: builds the gfi-reality plant and gfi in release, learns
+                     on the real-plant stand-in with and without mental practice on the calibrated
+                     crude model; writes DIR/results.json, report.md and figures
+                     (default target/sim-to-real)
   fuzz [--seconds N] [--target T]
                      libFuzzer on the learner-state decoder (fuzz/, cargo-fuzz on the nightly
                      toolchain; default 60 s, target decode_state); installs nothing: run
@@ -34,6 +39,7 @@ fn main() -> ExitCode {
         Some("bless") => regress::bless(),
         Some("ci") => ci(),
         Some("fuzz") => fuzz(rest),
+        Some("sim-to-real") => sim_to_real(rest),
         Some("help") | Some("--help") | Some("-h") | None => {
             print!("{HELP}");
             ExitCode::SUCCESS
@@ -45,7 +51,7 @@ fn main() -> ExitCode {
     }
 }
 
-fn cargo() -> String {
+pub(crate) fn cargo() -> String {
     std::env::var("CARGO").unwrap_or_else(|_| "cargo".to_owned())
 }
 
@@ -67,23 +73,20 @@ pub(crate) fn revision(root: &Path) -> String {
 
 /// Runs `gfi table2` in release with `extra` arguments.
 pub(crate) fn run_table2(extra: &[String], out: &Path) -> bool {
-    let root = tidy::workspace_root();
-    let mut args: Vec<String> = [
-        "run",
-        "--release",
-        "--locked",
-        "-q",
-        "-p",
-        "gfi-experiments",
-        "--bin",
-        "gfi",
-        "--",
-        "table2",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
+    let mut args = vec!["table2".to_string()];
     args.extend(extra.iter().cloned());
+    run_gfi(&args, out)
+}
+
+/// Runs `gfi <args> --out <out> --revision <rev>` in release.
+pub(crate) fn run_gfi(gfi_args: &[String], out: &Path) -> bool {
+    let root = tidy::workspace_root();
+    let mut args: Vec<String> =
+        ["run", "--release", "--locked", "-q", "-p", "gfi-experiments", "--bin", "gfi", "--"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+    args.extend(gfi_args.iter().cloned());
     args.push("--out".into());
     args.push(out.display().to_string());
     args.push("--revision".into());
@@ -115,6 +118,37 @@ fn reproduce(rest: &[String]) -> ExitCode {
         }
     }
     if run_table2(&extra, &out) { ExitCode::SUCCESS } else { ExitCode::FAILURE }
+}
+
+fn sim_to_real(rest: &[String]) -> ExitCode {
+    let root = tidy::workspace_root();
+    let mut out = root.join("target/sim-to-real");
+    let mut args = vec!["sim-to-real".to_string()];
+    let mut it = rest.iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--out" => match it.next() {
+                Some(d) => out = PathBuf::from(d),
+                None => return usage("--out needs a directory"),
+            },
+            "--quick" => args.push(a.clone()),
+            "--runs" => match it.next() {
+                Some(n) if n.parse::<usize>().is_ok() => {
+                    args.push(a.clone());
+                    args.push(n.clone());
+                }
+                _ => return usage("--runs needs a number"),
+            },
+            other => return usage(&format!("unknown argument `{other}`")),
+        }
+    }
+    let build = ["build", "--release", "--locked", "-q", "-p", "flex-reality"];
+    eprintln!("== cargo {}", build.join(" "));
+    match Command::new(cargo()).args(build).current_dir(&root).status() {
+        Ok(s) if s.success() => {}
+        _ => return ExitCode::FAILURE,
+    }
+    if run_gfi(&args, &out) { ExitCode::SUCCESS } else { ExitCode::FAILURE }
 }
 
 /// `cargo +nightly fuzz run <target> -- -max_total_time=<seconds>` in the repository root (the

@@ -1,132 +1,207 @@
-//! `cargo xtask regress` and `cargo xtask bless`: the quick Table 2 against a committed golden
-//! summary, `fixtures/table2_quick.json`. Only `bless` writes that file.
+//! `cargo xtask regress` and `cargo xtask bless`: each experiment's quick variant against a
+//! committed golden summary in `fixtures/` (`table2_quick.json`, `sim2real_quick.json`). Only
+//! `bless` writes those files.
 //!
-//! Tolerances: the runs are deterministic, so on the machine that blessed them every learner
-//! cell agrees to the last bit; the comparison allows a relative 1e-9 (cells, Opt) and requires
-//! the catch-up column to be equal.
+//! Tolerances: the runs are deterministic, so on the machine that blessed them every number
+//! agrees to the last bit; the comparison allows a relative 1e-9 on every number of the
+//! summary and requires everything else (configurations, catch-up columns, labels) to be equal.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use serde_json::{Value, json};
 
-use crate::{run_table2, tidy};
+use crate::{run_gfi, run_table2, tidy};
 
-/// The learners' cells, under both scorings.
-const CELLS: [&str; 5] = ["gfi_paper", "gfi_paper_are", "gfi_ours", "rfi", "moore"];
-const SCORINGS: [&str; 2] = ["best_entry", "bracketing"];
 const TOLERANCE: f64 = 1e-9;
 
-fn summary(results: &Value) -> Value {
-    let rows: Vec<Value> = results["rows"]
-        .as_array()
-        .map(|rows| {
-            rows.iter()
-                .map(|r| {
-                    let mut o = json!({ "task": r["task"], "opt": r["opt"] });
-                    for sc in SCORINGS {
-                        let mut cells = json!({
-                            "catch_up": r[sc]["catch_up"],
-                            "catch_up_ours": r[sc]["catch_up_ours"],
-                        });
-                        for c in CELLS {
-                            cells[c] = r[sc]["cells"][c]["mean"].clone();
-                        }
-                        o[sc] = cells;
-                    }
-                    o
-                })
-                .collect()
-        })
-        .unwrap_or_default();
-    json!({ "config": results["config"], "rows": rows })
+/// One experiment under regression: its fixture and how to make its quick summary.
+struct Suite {
+    name: &'static str,
+    fixture: &'static str,
+    summary: fn() -> Option<Value>,
 }
 
-fn quick_summary() -> Option<Value> {
+const SUITES: [Suite; 2] = [
+    Suite { name: "quick Table 2", fixture: "fixtures/table2_quick.json", summary: table2_summary },
+    Suite {
+        name: "quick sim-to-real",
+        fixture: "fixtures/sim2real_quick.json",
+        summary: sim2real_summary,
+    },
+];
+
+/// The learners' cells of Table 2, under both scorings.
+const CELLS: [&str; 5] = ["gfi_paper", "gfi_paper_are", "gfi_ours", "rfi", "moore"];
+const SCORINGS: [&str; 2] = ["best_entry", "bracketing"];
+
+fn table2_summary() -> Option<Value> {
     let out = tidy::workspace_root().join("target/regress");
     if !run_table2(&["--quick".to_string()], &out) {
         return None;
     }
-    let text = std::fs::read_to_string(out.join("results.json")).ok()?;
-    serde_json::from_str::<Value>(&text).ok().map(|v| summary(&v))
+    let results = read_json(&out.join("results.json"))?;
+    let rows: Vec<Value> = results["rows"]
+        .as_array()?
+        .iter()
+        .map(|r| {
+            let mut o = json!({ "task": r["task"], "opt": r["opt"] });
+            for sc in SCORINGS {
+                let mut cells = json!({
+                    "catch_up": r[sc]["catch_up"],
+                    "catch_up_ours": r[sc]["catch_up_ours"],
+                });
+                for c in CELLS {
+                    cells[c] = r[sc]["cells"][c]["mean"].clone();
+                }
+                o[sc] = cells;
+            }
+            o
+        })
+        .collect();
+    Some(json!({ "config": results["config"], "rows": rows }))
 }
 
-fn golden_path() -> std::path::PathBuf {
-    tidy::workspace_root().join("fixtures/table2_quick.json")
-}
-
-fn close(a: &Value, b: &Value) -> bool {
-    match (a.as_f64(), b.as_f64()) {
-        (Some(x), Some(y)) => (x - y).abs() <= TOLERANCE * x.abs().max(y.abs()).max(1.0),
-        _ => a == b,
+fn sim2real_summary() -> Option<Value> {
+    let root = tidy::workspace_root();
+    let out = root.join("target/regress-sim2real");
+    let built = std::process::Command::new(crate::cargo())
+        .args(["build", "--release", "--locked", "-q", "-p", "flex-reality"])
+        .current_dir(&root)
+        .status();
+    if !matches!(built, Ok(s) if s.success()) {
+        return None;
     }
+    let args = ["sim-to-real", "--quick"].map(String::from);
+    if !run_gfi(&args, &out) {
+        return None;
+    }
+    let results = read_json(&out.join("results.json"))?;
+    // Everything but wall times: the evaluations of both arms and each round's calibration
+    // and prediction errors.
+    let runs: Vec<Value> = results["runs"]
+        .as_array()?
+        .iter()
+        .map(|r| {
+            let rounds: Vec<Value> = r["rounds"]
+                .as_array()
+                .map(|rs| {
+                    rs.iter()
+                        .map(|x| {
+                            let c = &x["calibration"];
+                            json!({
+                                "scales": c["scales"],
+                                "error_before_cm": c["error_before_cm"],
+                                "error_after_cm": c["error_after_cm"],
+                                "held_out_after_cm": c["held_out_after_cm"],
+                                "prediction_error_cm": x["prediction_error_cm"],
+                                "executed": x["executed"],
+                            })
+                        })
+                        .collect()
+                })
+                .unwrap_or_default();
+            json!({ "alone": r["alone"], "practice": r["practice"], "rounds": rounds })
+        })
+        .collect();
+    Some(json!({ "config": results["config"], "reality": results["reality"], "runs": runs }))
+}
+
+fn read_json(path: &Path) -> Option<Value> {
+    serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
+}
+
+/// Every difference between `blessed` and `now`, as "path: blessed … now …" lines: numbers
+/// within the relative tolerance are equal, everything else must match exactly.
+fn differences(path: &str, blessed: &Value, now: &Value, out: &mut Vec<String>) {
+    match (blessed, now) {
+        (Value::Object(a), Value::Object(b)) => {
+            for (k, va) in a {
+                let p = format!("{path}.{k}");
+                match b.get(k) {
+                    Some(vb) => differences(&p, va, vb, out),
+                    None => out.push(format!("{p}: missing now")),
+                }
+            }
+            for k in b.keys().filter(|k| !a.contains_key(*k)) {
+                out.push(format!("{path}.{k}: new"));
+            }
+        }
+        (Value::Array(a), Value::Array(b)) if a.len() == b.len() => {
+            for (i, (va, vb)) in a.iter().zip(b).enumerate() {
+                differences(&format!("{path}[{i}]"), va, vb, out);
+            }
+        }
+        (Value::Number(_), Value::Number(_)) => {
+            let (x, y) = (blessed.as_f64().unwrap_or(f64::NAN), now.as_f64().unwrap_or(f64::NAN));
+            if (x - y).abs() > TOLERANCE * x.abs().max(y.abs()).max(1.0) {
+                out.push(format!("{path}: blessed {blessed} now {now}"));
+            }
+        }
+        _ if blessed == now => {}
+        _ => out.push(format!("{path}: blessed {blessed} now {now}")),
+    }
+}
+
+fn golden_path(s: &Suite) -> PathBuf {
+    tidy::workspace_root().join(s.fixture)
 }
 
 pub(crate) fn regress() -> ExitCode {
-    let Ok(text) = std::fs::read_to_string(golden_path()) else {
-        eprintln!("error: {} is missing; run `cargo xtask bless`", golden_path().display());
-        return ExitCode::FAILURE;
-    };
-    let Ok(golden) = serde_json::from_str::<Value>(&text) else {
-        eprintln!("error: {} is not valid JSON", golden_path().display());
-        return ExitCode::FAILURE;
-    };
-    let Some(now) = quick_summary() else {
-        eprintln!("error: the quick Table 2 run failed");
-        return ExitCode::FAILURE;
-    };
-    let mut drift = Vec::new();
-    if golden["config"] != now["config"] {
-        drift.push("configuration differs from the blessed one".to_string());
-    }
-    let (g, n) = (golden["rows"].as_array(), now["rows"].as_array());
-    match (g, n) {
-        (Some(g), Some(n)) if g.len() == n.len() => {
-            for (gr, nr) in g.iter().zip(n) {
-                if !close(&gr["opt"], &nr["opt"]) {
-                    drift.push(format!(
-                        "{} opt: blessed {} now {}",
-                        gr["task"], gr["opt"], nr["opt"]
-                    ));
-                }
-                for sc in SCORINGS {
-                    for key in CELLS.iter().copied().chain(["catch_up", "catch_up_ours"]) {
-                        let (b, now) = (&gr[sc][key], &nr[sc][key]);
-                        if !close(b, now) {
-                            drift.push(format!("{} {sc} {key}: blessed {b} now {now}", gr["task"]));
-                        }
-                    }
-                }
+    let mut failed = false;
+    for s in &SUITES {
+        let path = golden_path(s);
+        let Some(golden) = read_json(&path) else {
+            eprintln!("error: {} is missing or not JSON; run `cargo xtask bless`", path.display());
+            failed = true;
+            continue;
+        };
+        let Some(now) = (s.summary)() else {
+            eprintln!("error: the {} run failed", s.name);
+            failed = true;
+            continue;
+        };
+        let mut drift = Vec::new();
+        differences("", &golden, &now, &mut drift);
+        if drift.is_empty() {
+            eprintln!("== regress: {} matches {}", s.name, path.display());
+        } else {
+            failed = true;
+            eprintln!("== regress: {} drifted from {}:", s.name, path.display());
+            for d in drift.iter().take(40) {
+                eprintln!("   {d}");
+            }
+            if drift.len() > 40 {
+                eprintln!("   … and {} more", drift.len() - 40);
             }
         }
-        _ => drift.push("row count differs".into()),
     }
-    if drift.is_empty() {
-        eprintln!("== regress: quick Table 2 matches {}", golden_path().display());
-        ExitCode::SUCCESS
-    } else {
-        eprintln!("== regress: drift against {}:", golden_path().display());
-        for d in drift {
-            eprintln!("   {d}");
-        }
-        ExitCode::FAILURE
-    }
+    if failed { ExitCode::FAILURE } else { ExitCode::SUCCESS }
 }
 
 pub(crate) fn bless() -> ExitCode {
-    let Some(now) = quick_summary() else {
-        eprintln!("error: the quick Table 2 run failed");
-        return ExitCode::FAILURE;
-    };
-    let path = golden_path();
-    if let Ok(old) = std::fs::read_to_string(&path) {
-        eprintln!("== old {}:\n{old}", path.display());
-    }
-    let text = serde_json::to_string_pretty(&now).unwrap_or_default() + "\n";
-    eprintln!("== new:\n{text}");
-    if let Err(e) = write(&path, &text) {
-        eprintln!("error: writing {}: {e}", path.display());
-        return ExitCode::FAILURE;
+    for s in &SUITES {
+        let Some(now) = (s.summary)() else {
+            eprintln!("error: the {} run failed", s.name);
+            return ExitCode::FAILURE;
+        };
+        let path = golden_path(s);
+        let text = serde_json::to_string_pretty(&now).unwrap_or_default() + "\n";
+        if let Ok(old) = std::fs::read_to_string(&path) {
+            let mut drift = Vec::new();
+            if let Ok(old) = serde_json::from_str::<Value>(&old) {
+                differences("", &old, &now, &mut drift);
+            }
+            eprintln!("== {}: {} differences from the old {}", s.name, drift.len(), path.display());
+            for d in drift.iter().take(40) {
+                eprintln!("   {d}");
+            }
+        }
+        if let Err(e) = write(&path, &text) {
+            eprintln!("error: writing {}: {e}", path.display());
+            return ExitCode::FAILURE;
+        }
+        eprintln!("== wrote {}", path.display());
     }
     ExitCode::SUCCESS
 }
@@ -135,4 +210,25 @@ fn write(path: &Path, text: &str) -> std::io::Result<()> {
     let tmp = path.with_extension("json.tmp");
     std::fs::write(&tmp, text)?;
     std::fs::rename(tmp, path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::differences;
+    use serde_json::json;
+
+    #[test]
+    fn differences_allow_the_tolerance_and_nothing_else() {
+        let a = json!({ "x": 1.0, "y": [1, 2], "s": "a", "o": { "z": 3.0 } });
+        let mut d = Vec::new();
+        differences(
+            "",
+            &a,
+            &json!({ "x": 1.0 + 1e-12, "y": [1, 2], "s": "a", "o": { "z": 3.0 } }),
+            &mut d,
+        );
+        assert!(d.is_empty(), "{d:?}");
+        differences("", &a, &json!({ "x": 1.1, "y": [1], "s": "b", "o": {}, "n": 1 }), &mut d);
+        assert_eq!(d.len(), 5, "{d:?}");
+    }
 }

@@ -10,8 +10,9 @@
 //! (variant C2k + `Clamp::Block` instead of P); the momentum-consistent (plastic) recapture
 //! instead of the paper's reset; another damping (ζ₁ = 0.035 instead of 0.02); a slightly
 //! thicker stick (1.25 mm instead of 1.2) and a heavier ball (58.5 g instead of 57.7); and a
-//! camera that measures the landing point with Gaussian noise (σ = 10 mm by default), seeded by
-//! the master seed and the trial's id — the same trial measured again gives the same number,
+//! camera that measures the landing point with Gaussian noise (σ = 3 mm by default: the
+//! paper's robot "consistently hits a 2 cm screw", so its camera and its own scatter together
+//! stay well under 1 cm), seeded by the master seed and the trial's id — the same trial measured again gives the same number,
 //! so a resumed run sees the same world. The parameters are its own; only this file knows them.
 //!
 //! Its teacher throws (the hello's seeds) are the three smooth forward ramps on both joints
@@ -156,7 +157,7 @@ fn run(seed: u64, noise_mm: f64) -> Result<(), String> {
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let (mut seed, mut noise) = (1u64, 10.0f64);
+    let (mut seed, mut noise) = (1u64, 3.0f64);
     let mut it = args.iter();
     while let Some(a) = it.next() {
         let value = it.next();

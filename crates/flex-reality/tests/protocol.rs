@@ -86,7 +86,7 @@ fn the_camera_noise_is_seeded_by_the_trial_id_and_has_the_spread_asked_for() {
         y.push(landing(&other.trial(id, &a)) - truth);
     }
     // The same id again: the same measurement (a resumed run sees the same world).
-    assert_eq!(landing(&noisy.trial(7, &a)) - truth, x[6]);
+    assert_eq!((landing(&noisy.trial(7, &a)) - truth).to_bits(), x[6].to_bits());
     assert_ne!(x, y, "another seed, another camera");
     let sd = (x.iter().map(|e| e * e).sum::<f64>() / x.len() as f64).sqrt();
     let mean = x.iter().sum::<f64>() / x.len() as f64;

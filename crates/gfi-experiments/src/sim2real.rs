@@ -55,8 +55,15 @@ pub struct SimToRealConfig {
     pub real_trials: u64,
     /// Real throws the model is calibrated on (the paper's 5).
     pub calibration_throws: usize,
+    /// Which real throws the model is calibrated on.
+    pub calibration_choice: CalibrationChoice,
     /// Also fit the damping (a scale on the Rayleigh coefficient).
     pub fit_damping: bool,
+    /// The weak prior of the fit toward the model as it is (cm of residual per unit of
+    /// log-scale; 0 for none): with 5 throws and 3 scales the fit is nearly singular along
+    /// some directions, which the prior pins without biting where the data speak (the paper's
+    /// gravity × 0.5 costs 0.69 × this).
+    pub prior_cm: f64,
     /// Simulated GFI trials per round (the paper's 2000).
     pub sim_trials: u64,
     /// Simulated throws executed on reality per round (the paper's 25).
@@ -69,6 +76,8 @@ pub struct SimToRealConfig {
     pub timeout_s: f64,
     /// The learner, on reality and in simulation.
     pub gfi: GfiConfig,
+    /// Its goal choice: a range not known in advance (the flexible PUMA experiment's).
+    pub goal: GoalChoice,
     /// The crude model's simulated time (s): the defaults of thrower-flex (N = 3, variant P,
     /// the paper's model) but for a 3 s horizon, since slow throws land after the paper's 2 s.
     pub crude_horizon_s: f64,
@@ -83,13 +92,21 @@ impl SimToRealConfig {
             runs: 10,
             real_trials: 100,
             calibration_throws: 5,
+            calibration_choice: CalibrationChoice::Spread,
             fit_damping: false,
+            prior_cm: 5.0,
             sim_trials: 2000,
             executed: 25,
             rounds: 3,
-            noise_mm: 10.0,
+            noise_mm: 3.0,
             timeout_s: 60.0,
             gfi: GfiConfig::default(),
+            goal: GoalChoice::OpenFrontier {
+                axis: 0,
+                step_fraction: 0.05,
+                min_step: 50.0,
+                frontier_share: 0.5,
+            },
             crude_horizon_s: 3.0,
         }
     }
@@ -122,6 +139,9 @@ impl SimToRealConfig {
         if self.rounds == 0 || self.rounds > 64 {
             return bad("rounds", self.rounds as f64);
         }
+        if !(self.prior_cm.is_finite() && self.prior_cm >= 0.0) {
+            return bad("prior_cm", self.prior_cm);
+        }
         if !(self.noise_mm.is_finite() && self.noise_mm >= 0.0) {
             return bad("noise_mm", self.noise_mm);
         }
@@ -129,8 +149,10 @@ impl SimToRealConfig {
             return bad("timeout_s", self.timeout_s);
         }
         self.crude().validate()?;
-        LearnerConfig::new(Method::Gfi(self.gfi.clone()), Region::new(vec![0.0], vec![1.0]), 0)
-            .validate(1, ACTION_DIM)?;
+        let mut c =
+            LearnerConfig::new(Method::Gfi(self.gfi.clone()), Region::new(vec![0.0], vec![1.0]), 0);
+        c.goal = self.goal.clone();
+        c.validate(1, ACTION_DIM)?;
         Ok(())
     }
 }
@@ -140,6 +162,17 @@ impl SimToRealConfig {
     pub fn crude(&self) -> FlexConfig {
         FlexConfig { horizon: self.crude_horizon_s, ..FlexConfig::default() }
     }
+}
+
+/// Which real throws calibrate the model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum CalibrationChoice {
+    /// Throws at evenly spaced quantiles of the distances reached: the whole range at once.
+    Spread,
+    /// The most recent throws: where the learner works now (after a round, the executed
+    /// simulated throws, where the model was wrong) — the paper's "fit these parameters
+    /// separately for different regions of the action space", one region at a time.
+    Recent,
 }
 
 /// The scales the calibration fits (1 = the crude model as it is).
@@ -255,7 +288,8 @@ pub struct Calibration {
     /// Standard errors of the fitted scales (from the Jacobian at the solution, with the
     /// residual variance; NaN with no degree of freedom left).
     pub std_errors: Scales,
-    /// Condition number of the Jacobian at the solution (largest over smallest singular value).
+    /// Condition number of the data's Jacobian at the solution (largest over smallest singular
+    /// value; the prior's rows left out).
     pub condition: f64,
     /// Mean |model − real| on the calibration throws before and after (cm).
     pub error_before_cm: f64,
@@ -301,6 +335,7 @@ fn mean_abs(r: &[f64]) -> f64 {
 struct Fit<'a> {
     model: &'a CrudeModel,
     throws: &'a [RealThrow],
+    prior_cm: f64,
     x: nalgebra_034::DVector<f64>,
     evaluations: std::cell::Cell<usize>,
 }
@@ -310,7 +345,7 @@ const FD_STEP: f64 = 1e-4;
 impl Fit<'_> {
     fn jacobian_at(&self, x: &[f64]) -> Option<nalgebra_034::DMatrix<f64>> {
         let (m, n) = (self.throws.len(), x.len());
-        let mut j = nalgebra_034::DMatrix::<f64>::zeros(m, n);
+        let mut j = nalgebra_034::DMatrix::<f64>::zeros(m + n, n);
         for k in 0..n {
             let (mut up, mut down) = (x.to_vec(), x.to_vec());
             up[k] += FD_STEP;
@@ -323,6 +358,7 @@ impl Fit<'_> {
             for i in 0..m {
                 j[(i, k)] = (ru[i] - rd[i]) / (2.0 * FD_STEP);
             }
+            j[(m + k, k)] = self.prior_cm;
         }
         Some(j)
     }
@@ -343,7 +379,9 @@ impl levenberg_marquardt::LeastSquaresProblem<f64, nalgebra_034::Dyn, nalgebra_0
     }
     fn residuals(&self) -> Option<nalgebra_034::DVector<f64>> {
         self.evaluations.set(self.evaluations.get() + 1);
-        residuals(self.model, self.x.as_slice(), self.throws).map(nalgebra_034::DVector::from_vec)
+        let mut r = residuals(self.model, self.x.as_slice(), self.throws)?;
+        r.extend(self.x.iter().map(|x| self.prior_cm * x));
+        Some(nalgebra_034::DVector::from_vec(r))
     }
     fn jacobian(&self) -> Option<nalgebra_034::DMatrix<f64>> {
         self.jacobian_at(self.x.as_slice())
@@ -351,7 +389,9 @@ impl levenberg_marquardt::LeastSquaresProblem<f64, nalgebra_034::Dyn, nalgebra_0
 }
 
 /// Calibrates `model` on `throws` (and reports its errors on `held_out`) by
-/// Levenberg–Marquardt over the log-scales of gravity, ball mass and time (and damping). The
+/// Levenberg–Marquardt over the log-scales of gravity, ball mass and time (and damping), with
+/// a weak prior toward the model as it is (`prior_cm` of residual per unit log-scale, one row
+/// per scale; 0 for a plain fit). The
 /// model is integrated at a tolerance of 1e-10 during the fit, so that the finite differences
 /// of the Jacobian see the model and not its integration error (at the default 1e-6 the fit
 /// stalls on that noise, 0.1 cm from the data, with the scales off by up to 30 %).
@@ -360,7 +400,11 @@ pub fn calibrate(
     throws: &[RealThrow],
     held_out: &[RealThrow],
     fit_damping: bool,
+    prior_cm: f64,
 ) -> Result<Calibration, ExperimentError> {
+    if !(prior_cm.is_finite() && prior_cm >= 0.0) {
+        return Err(ExperimentError::InvalidConfig { name: "prior_cm", value: prior_cm });
+    }
     let tight = CrudeModel::new(FlexConfig {
         tolerance: model.base.tolerance.min(1e-10),
         ..model.base.clone()
@@ -380,6 +424,7 @@ pub fn calibrate(
     let fit = Fit {
         model,
         throws,
+        prior_cm,
         x: nalgebra_034::DVector::from_vec(zero),
         evaluations: std::cell::Cell::new(0),
     };
@@ -391,7 +436,8 @@ pub fn calibrate(
     let (mut std_x, mut condition) = (vec![f64::NAN; n], f64::NAN);
     if let Some(j) = fit.jacobian_at(&x) {
         let j = nalgebra::DMatrix::<f64>::from_fn(j.nrows(), j.ncols(), |r, c| j[(r, c)]);
-        let sv = j.clone().svd(false, false).singular_values;
+        // The data's conditioning (the prior's rows left out); the uncertainty with them.
+        let sv = j.rows(0, throws.len()).clone_owned().svd(false, false).singular_values;
         let (hi, lo) = (sv.max(), sv.min());
         condition = if lo > 0.0 { hi / lo } else { f64::INFINITY };
         let dof = throws.len().saturating_sub(n);
@@ -584,16 +630,24 @@ fn action_distance(b: &ActionBounds, x: &[f64; ACTION_DIM], y: &[f64; ACTION_DIM
 
 /// The calibration throws: `k` successful real throws at evenly spaced quantiles of their
 /// landing distances; the held-out ones: the `k` others farthest in action space from them.
-fn calibration_sets(l: &Learner<1, ACTION_DIM>, k: usize) -> (Vec<RealThrow>, Vec<RealThrow>) {
+fn calibration_sets(
+    l: &Learner<1, ACTION_DIM>,
+    k: usize,
+    choice: CalibrationChoice,
+) -> (Vec<RealThrow>, Vec<RealThrow>) {
     let b = l.bounds().clone();
     let mut ok: Vec<RealThrow> =
         l.table().entries().iter().filter_map(|e| e.result.map(|r| (e.action, r[0]))).collect();
-    ok.sort_by(|x, y| x.1.total_cmp(&y.1));
     if ok.is_empty() {
         return (Vec::new(), Vec::new());
     }
-    let picks: Vec<usize> =
-        (0..k).map(|i| ((i as f64 + 0.5) / k as f64 * ok.len() as f64) as usize).collect();
+    let picks: Vec<usize> = match choice {
+        CalibrationChoice::Spread => {
+            ok.sort_by(|x, y| x.1.total_cmp(&y.1));
+            (0..k).map(|i| ((i as f64 + 0.5) / k as f64 * ok.len() as f64) as usize).collect()
+        }
+        CalibrationChoice::Recent => (ok.len().saturating_sub(k)..ok.len()).collect(),
+    };
     let cal: Vec<RealThrow> = picks.iter().map(|&i| ok[i.min(ok.len() - 1)]).collect();
     let mut rest: Vec<(f64, RealThrow)> = ok
         .iter()
@@ -629,7 +683,7 @@ fn one_run(
     let start = region.lower[0];
     let mut lc = LearnerConfig::new(Method::Gfi(cfg.gfi.clone()), region, cfg.master_seed);
     lc.stream_index = run as u64;
-    lc.goal = GoalChoice::OpenRangeExpansion { axis: 0, step_fraction: 0.05, min_step: 20.0 };
+    lc.goal = cfg.goal.clone();
     let mut alone = Learner::<1, ACTION_DIM>::new(lc, real.bounds())?;
     seed_with(&mut alone, &mut real, 0, None)?;
     drive_with(&mut alone, &mut real, cfg.real_trials, None)?;
@@ -647,8 +701,9 @@ fn one_run(
         drive_with(&mut alone, &mut real, target, None)?;
         alone_evals.push(evaluate(&alone, &mut truth, start, band)?);
         // Mental practice: calibrate, practise, execute the most promising.
-        let (cal_set, held) = calibration_sets(&practice, cfg.calibration_throws);
-        let calibration = calibrate(&model, &cal_set, &held, cfg.fit_damping)?;
+        let (cal_set, held) =
+            calibration_sets(&practice, cfg.calibration_throws, cfg.calibration_choice);
+        let calibration = calibrate(&model, &cal_set, &held, cfg.fit_damping, cfg.prior_cm)?;
         let mut sim_plant = model.thrower(&calibration.scales)?;
         let mut sc = practice.config().clone();
         sc.stream_index = (1u64 << 40) | ((round as u64) << 32) | run as u64;
@@ -930,57 +985,74 @@ pub fn markdown(t: &SimToReal, revision: &str, wall_seconds: f64) -> String {
         );
     }
     let last = evals.saturating_sub(1);
-    let paired: Vec<(f64, f64, f64, f64)> = t
-        .runs
-        .iter()
-        .filter_map(|r| {
-            let (a, p) = (r.alone.get(last)?, r.practice.get(last)?);
-            Some((a.range_mm, p.range_mm, a.medium_effort, p.medium_effort))
+    let paired: Vec<(Evaluation, Evaluation)> =
+        t.runs.iter().filter_map(|r| Some((*r.alone.get(last)?, *r.practice.get(last)?))).collect();
+    let n = paired.len();
+    // Ranges and longest throws are compared to the millimetre (ranges are multiples of the
+    // 10 mm grid from the same start), efforts to 0.1 %.
+    let tally = |better: &dyn Fn(&Evaluation, &Evaluation) -> Option<bool>| {
+        paired.iter().fold((0usize, 0usize), |(w, l), (a, p)| match better(a, p) {
+            Some(true) => (w + 1, l),
+            Some(false) => (w, l + 1),
+            None => (w, l),
         })
-        .collect();
-    let range_wins = paired.iter().filter(|x| x.1 > x.0).count();
-    // Ranges are multiples of the 10 mm grid from the same start: equal means equal.
-    let range_ties = paired.iter().filter(|x| (x.1 - x.0).abs() < 1.0).count();
-    let effort_wins = paired.iter().filter(|x| x.3 < x.2).count();
-    let d_range = mean(paired.iter().map(|x| x.1 - x.0)) / 10.0;
-    let d_effort = mean(paired.iter().map(|x| (x.3 - x.2) / x.2 * 100.0));
-    let first = t.runs.iter().map(|r| &r.practice);
-    let gain = mean(first.clone().map(|p| (p[p.len() - 1].range_mm - p[0].range_mm) / 10.0));
-    let max_gain = t
-        .runs
-        .iter()
-        .map(|r| (r.practice[r.practice.len() - 1].range_mm - r.practice[0].range_mm) / 10.0)
-        .fold(f64::NEG_INFINITY, f64::max);
-    let max_saving = t
-        .runs
-        .iter()
-        .map(|r| {
-            (r.practice[0].medium_effort - r.practice[r.practice.len() - 1].medium_effort)
-                / r.practice[0].medium_effort
-                * 100.0
-        })
-        .fold(f64::NEG_INFINITY, f64::max);
-    let _ = writeln!(
-        s,
-        "\nAfter all rounds, with mental practice against reality alone (same real trials, paired by \
-         seed): learned range {d_range:+.1} cm on average, longer in {range_wins} of {} runs ({range_ties} \
-         ties); medium-distance effort {d_effort:+.1} %, lower in {effort_wins} of {} runs. The executed \
-         simulated throws gained {gain:.1} cm of learned range on average (at most {max_gain:.1} cm) and \
-         saved at most {max_saving:.0} % of the medium-distance effort (the paper: throws up to 8 cm \
-         farther, up to 40 % less effort at medium distances).\n",
-        paired.len(),
-        paired.len()
-    );
-    let answer = if range_wins * 2 > paired.len() && d_range > 0.0 {
-        "yes: mental practice beat learning on reality alone in most runs"
-    } else if range_wins * 2 < paired.len() && d_range < 0.0 {
-        "no: learning on reality alone did better in most runs"
-    } else {
-        "not clearly: neither arm won in most runs"
     };
+    let longer = |x: f64, y: f64| ((y - x).abs() >= 1.0).then_some(y > x);
+    let range = tally(&|a, p| longer(a.range_mm, p.range_mm));
+    let reach = tally(&|a, p| longer(a.longest_mm, p.longest_mm));
+    let effort = tally(&|a, p| {
+        ((p.medium_effort - a.medium_effort).abs() >= 1e-3 * a.medium_effort)
+            .then_some(p.medium_effort < a.medium_effort)
+    });
+    let d_range = mean(paired.iter().map(|(a, p)| p.range_mm - a.range_mm)) / 10.0;
+    let d_reach = mean(paired.iter().map(|(a, p)| p.longest_mm - a.longest_mm)) / 10.0;
+    let d_effort = mean(
+        paired.iter().map(|(a, p)| (p.medium_effort - a.medium_effort) / a.medium_effort * 100.0),
+    );
+    let over_rounds = |f: &dyn Fn(&Evaluation) -> f64| {
+        t.runs
+            .iter()
+            .map(|r| f(&r.practice[r.practice.len() - 1]) - f(&r.practice[0]))
+            .collect::<Vec<_>>()
+    };
+    let max_of = |v: Vec<f64>| v.into_iter().fold(f64::NEG_INFINITY, f64::max);
+    let max_range_gain = max_of(over_rounds(&|e| e.range_mm)) / 10.0;
+    let max_reach_gain = max_of(over_rounds(&|e| e.longest_mm)) / 10.0;
+    let max_saving = max_of(
+        t.runs
+            .iter()
+            .map(|r| {
+                let (p0, p1) = (&r.practice[0], &r.practice[r.practice.len() - 1]);
+                (p0.medium_effort - p1.medium_effort) / p0.medium_effort * 100.0
+            })
+            .collect(),
+    );
     let _ = writeln!(
         s,
-        "**At an equal number of real trials, does mental practice beat GFI on reality alone?** By the learned range, {answer}.\n"
+        "\nAfter all rounds, mental practice against reality alone (same real trials, paired by seed; \
+         better / worse / tied runs of {n}): learned range {d_range:+.1} cm on average ({} / {} / {}); \
+         longest real throw {d_reach:+.1} cm ({} / {} / {}); medium-distance effort {d_effort:+.1} % \
+         ({} / {} / {}). Over its rounds, the practice arm's executed throws gained at most \
+         {max_range_gain:.1} cm of learned range and {max_reach_gain:.1} cm of longest throw, and saved \
+         at most {max_saving:.0} % of the medium-distance effort (the paper: throws up to 8 cm farther, \
+         up to 40 % less effort at medium distances).\n",
+        range.0,
+        range.1,
+        n - range.0 - range.1,
+        reach.0,
+        reach.1,
+        n - reach.0 - reach.1,
+        effort.0,
+        effort.1,
+        n - effort.0 - effort.1,
+    );
+    let _ = writeln!(
+        s,
+        "**At an equal number of real trials, does mental practice beat GFI on reality alone?** \
+         By the learned range, {}; by the longest throw, {}; by the effort at medium distances, {}.\n",
+        verdict(range, n),
+        verdict(reach, n),
+        verdict(effort, n)
     );
     let sim_s = mean(rounds.iter().map(|r| r.sim_seconds));
     let _ = writeln!(
@@ -1115,4 +1187,16 @@ pub fn write_outputs(
     out.write_json("results.json", t)?;
     write_plots(t, dir)?;
     out.write_text("report.md", &markdown(t, revision, wall_seconds))
+}
+
+/// The answer for one measure from (runs where practice did better, did worse) of `n`.
+fn verdict((better, worse): (usize, usize), n: usize) -> String {
+    let tied = n - better - worse;
+    if better * 2 > n {
+        format!("yes (better in {better} of {n} runs)")
+    } else if worse * 2 > n {
+        format!("no (reality alone better in {worse} of {n} runs)")
+    } else {
+        format!("not clearly (better in {better}, worse in {worse}, tied in {tied} of {n} runs)")
+    }
 }
