@@ -468,28 +468,26 @@ pub fn calibrate(
     })
 }
 
-/// The largest distance d (mm) such that every goal from `start` to d on a 10 mm grid is hit
-/// within 10 mm by the bracketing lookup of `table`, executed on `truth` (the paper's robot
-/// "consistently hits a 2 cm screw placed upright anywhere within its learned range").
-/// `start` itself missed gives `start` − 10 mm.
-pub fn learned_range<P: Plant<1, ACTION_DIM>>(
+/// The learned range of `learner`'s table ([`crate::puma::learned_range`], the flexible PUMA
+/// experiment's measure): the largest distance d (mm) such that every goal from `start` to d
+/// on a 10 mm grid is hit within 10 mm by the bracketing lookup, executed on `truth` (the
+/// paper's robot "consistently hits a 2 cm screw placed upright anywhere within its learned
+/// range"); a goal the lookup cannot answer is a miss, and `start` itself missed gives
+/// `start` − 10 mm. The scan ends a goal past the table's longest result.
+pub fn table_range<P: Plant<1, ACTION_DIM>>(
     learner: &Learner<1, ACTION_DIM>,
     truth: &mut P,
     start: f64,
 ) -> Result<f64, ExperimentError> {
     let bounds = truth.bounds();
     let penalty = learner.config().penalty;
-    let top = learner.table().extent(0);
-    let mut d = start;
-    while d <= top + 10.0 {
-        let b = query::bracketed_action(learner.table(), &[d], &penalty, 32, &bounds)?;
-        let hit = truth.execute(&b.action).is_ok_and(|o| (o.result[0] - d).abs() <= 10.0);
-        if !hit {
-            break;
-        }
-        d += 10.0;
-    }
-    Ok(d - 10.0)
+    let span = (learner.table().extent(0) + 10.0 - start).max(0.0);
+    let max_goals = (span / 10.0).floor() as usize + 1;
+    let scan = crate::puma::learned_range(start, 10.0, 10.0, max_goals, |d| {
+        let b = query::bracketed_action(learner.table(), &[d], &penalty, 32, &bounds).ok()?;
+        truth.execute(&b.action).ok().map(|o| (o.result[0], o.effort))
+    });
+    Ok(scan.end.unwrap_or(start - 10.0))
 }
 
 /// The mean best-entry effort over goals in [lo, hi] (10 mm grid).
@@ -611,7 +609,7 @@ fn evaluate(
 ) -> Result<Evaluation, ExperimentError> {
     Ok(Evaluation {
         real_trials: l.iteration(),
-        range_mm: learned_range(l, truth, start)?,
+        range_mm: table_range(l, truth, start)?,
         longest_mm: l.table().extent(0),
         medium_effort: band_effort(l, band[0], band[1])?,
     })
@@ -687,7 +685,7 @@ fn one_run(
     let mut alone = Learner::<1, ACTION_DIM>::new(lc, real.bounds())?;
     seed_with(&mut alone, &mut real, 0, None)?;
     drive_with(&mut alone, &mut real, cfg.real_trials, None)?;
-    let first_range = learned_range(&alone, &mut truth, start)?;
+    let first_range = table_range(&alone, &mut truth, start)?;
     let third = (first_range - start).max(30.0) / 3.0;
     let band = [start + third, start + 2.0 * third];
     let mut practice = alone.clone();
