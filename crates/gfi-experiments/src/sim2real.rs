@@ -947,6 +947,24 @@ pub fn markdown(t: &SimToReal, revision: &str, wall_seconds: f64) -> String {
         mean(cals.iter().map(|c| c.held_out_before_cm)),
         mean(cals.iter().map(|c| c.held_out_after_cm)),
     );
+    // The first round: the paper's single calibration, on throws GFI found on reality alone.
+    let firsts: Vec<&Calibration> =
+        t.runs.iter().filter_map(|r| r.rounds.first().map(|x| &x.calibration)).collect();
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+    };
+    let _ = writeln!(
+        s,
+        "First round only (the paper's single calibration, on throws GFI found on reality alone): \
+         calibration throws {:.1} → {:.1} cm (medians {:.1} → {:.1}), held-out throws {:.1} → {:.1} cm.\n",
+        mean(firsts.iter().map(|c| c.error_before_cm)),
+        mean(firsts.iter().map(|c| c.error_after_cm)),
+        median(firsts.iter().map(|c| c.error_before_cm).collect()),
+        median(firsts.iter().map(|c| c.error_after_cm).collect()),
+        mean(firsts.iter().map(|c| c.held_out_before_cm)),
+        mean(firsts.iter().map(|c| c.held_out_after_cm)),
+    );
     // Predictions.
     let rounds: Vec<&Round> = t.runs.iter().flat_map(|r| r.rounds.iter()).collect();
     let _ = writeln!(s, "## How well the model predicted the executed throws\n");
