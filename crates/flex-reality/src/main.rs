@@ -12,8 +12,8 @@
 //! thicker stick (1.25 mm instead of 1.2) and a heavier ball (58.5 g instead of 57.7); and a
 //! camera that measures the landing point with Gaussian noise (σ = 3 mm by default: the
 //! paper's robot "consistently hits a 2 cm screw", so its camera and its own scatter together
-//! stay well under 1 cm), seeded by the master seed and the trial's id — the same trial measured again gives the same number,
-//! so a resumed run sees the same world. The parameters are its own; only this file knows them.
+//! stay well under 1 cm), seeded by the master seed and the trial's id — the same trial
+//! measured again gives the same number, so a resumed run sees the same world. The parameters are its own; only this file knows them.
 //!
 //! Its teacher throws (the hello's seeds) are the three smooth forward ramps on both joints
 //! that land at 143, 153 and 164 cm on it, found by bisection on the ramp amplitude — the
