@@ -66,3 +66,36 @@ fn a_weak_prior_pulls_toward_the_model_as_it_is_only_as_far_as_the_data_allow() 
     let err = calibrate(&model, &throws, &[], false, f64::NAN).unwrap_err();
     assert!(err.to_string().contains("prior_cm"), "{err}");
 }
+
+#[test]
+fn the_damping_is_fitted_too_when_asked() {
+    let model = CrudeModel::new(SimToRealConfig::full().crude());
+    let truth = Scales { gravity: 0.9, ball_mass: 1.1, time: 1.05, damping: 1.6 };
+    let mut world = model.thrower(&truth).unwrap();
+    let throws: Vec<([f64; 12], f64)> = [
+        (0.5, 0.5),
+        (0.55, 0.6),
+        (0.6, 0.5),
+        (0.65, 0.7),
+        (0.7, 0.6),
+        (0.5, 0.7),
+        (0.75, 0.75),
+        (0.6, 0.8),
+    ]
+    .map(|(f, g)| ramp(f, g))
+    .iter()
+    .filter_map(|a| world.landing(a).map(|d| (*a, d)))
+    .collect();
+    assert!(throws.len() >= 6, "{} throws landed", throws.len());
+    let c = calibrate(&model, &throws, &[], true, 0.0).unwrap();
+    assert!(c.error_after_cm < 0.05, "after: {} cm ({:?})", c.error_after_cm, c.scales);
+    for (got, want) in [
+        (c.scales.gravity, truth.gravity),
+        (c.scales.ball_mass, truth.ball_mass),
+        (c.scales.time, truth.time),
+        (c.scales.damping, truth.damping),
+    ] {
+        assert!((got - want).abs() < 1e-2 * want, "{:?}", c.scales);
+    }
+    assert!(c.std_errors.damping.is_finite() && c.std_errors.damping > 0.0);
+}
