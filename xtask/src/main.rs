@@ -14,8 +14,13 @@ tasks:
   reproduce-table2 [--quick] [--runs N] [--out DIR]
                      the paper's Table 2: builds gfi-experiments in release and runs it;
                      writes DIR/results.json and DIR/report.md (default target/table2)
-  regress            the quick variants (Table 2, sim-to-real) against fixtures/*_quick.json
-  bless              rewrites those fixtures from quick runs (the only writer)
+  reproduce-puma [--quick] [--runs N] [--out DIR]
+                     the flexible PUMA (§3.2, §4.2) on thrower-flex: builds gfi-experiments in
+                     release and runs it; writes DIR/results.json, report.md and the figures
+                     (default target/puma)
+  regress [--only S] the quick variants (Table 2, sim-to-real, PUMA) against fixtures/*_quick.json
+                     (S: table2, sim2real or puma, to check one)
+  bless [--only S]   rewrites those fixtures from quick runs (the only writer)
   ci                 what .ci/run runs: fmt check, clippy -D warnings, tests, regress
   sim-to-real [--quick] [--runs N] [--out DIR]
                      the paper's §4.3: builds the gfi-reality plant and gfi in release, learns
@@ -35,8 +40,15 @@ fn main() -> ExitCode {
     let rest = if args.is_empty() { &[][..] } else { &args[1..] };
     match task {
         Some("reproduce-table2") => reproduce(rest),
-        Some("regress") => regress::regress(),
-        Some("bless") => regress::bless(),
+        Some("reproduce-puma") => reproduce_puma(rest),
+        Some("regress") => match regress::only(rest) {
+            Ok(only) => regress::regress(only.as_deref()),
+            Err(e) => usage(&e),
+        },
+        Some("bless") => match regress::only(rest) {
+            Ok(only) => regress::bless(only.as_deref()),
+            Err(e) => usage(&e),
+        },
         Some("ci") => ci(),
         Some("fuzz") => fuzz(rest),
         Some("sim-to-real") => sim_to_real(rest),
@@ -118,6 +130,31 @@ fn reproduce(rest: &[String]) -> ExitCode {
         }
     }
     if run_table2(&extra, &out) { ExitCode::SUCCESS } else { ExitCode::FAILURE }
+}
+
+/// `gfi puma` in release, with `--quick`, `--runs N` and `--out DIR` passed on.
+fn reproduce_puma(rest: &[String]) -> ExitCode {
+    let mut out = tidy::workspace_root().join("target/puma");
+    let mut args = vec!["puma".to_string()];
+    let mut it = rest.iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--out" => match it.next() {
+                Some(d) => out = PathBuf::from(d),
+                None => return usage("--out needs a directory"),
+            },
+            "--quick" => args.push(a.clone()),
+            "--runs" => match it.next() {
+                Some(n) if n.parse::<usize>().is_ok() => {
+                    args.push(a.clone());
+                    args.push(n.clone());
+                }
+                _ => return usage("--runs needs a number"),
+            },
+            other => return usage(&format!("unknown argument `{other}`")),
+        }
+    }
+    if run_gfi(&args, &out) { ExitCode::SUCCESS } else { ExitCode::FAILURE }
 }
 
 fn sim_to_real(rest: &[String]) -> ExitCode {
@@ -220,5 +257,5 @@ fn ci() -> ExitCode {
             }
         }
     }
-    regress::regress()
+    regress::regress(None)
 }

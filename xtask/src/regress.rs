@@ -1,6 +1,6 @@
 //! `cargo xtask regress` and `cargo xtask bless`: each experiment's quick variant against a
-//! committed golden summary in `fixtures/` (`table2_quick.json`, `sim2real_quick.json`). Only
-//! `bless` writes those files.
+//! committed golden summary in `fixtures/` (`table2_quick.json`, `sim2real_quick.json`,
+//! `puma_quick.json`). Only `bless` writes those files; `--only S` restricts either to one.
 //!
 //! Tolerances: the runs are deterministic, so on the machine that blessed them every number
 //! agrees to the last bit; the comparison allows a relative 1e-9 on every number of the
@@ -22,14 +22,36 @@ struct Suite {
     summary: fn() -> Option<Value>,
 }
 
-const SUITES: [Suite; 2] = [
+const SUITES: [Suite; 3] = [
     Suite { name: "quick Table 2", fixture: "fixtures/table2_quick.json", summary: table2_summary },
     Suite {
         name: "quick sim-to-real",
         fixture: "fixtures/sim2real_quick.json",
         summary: sim2real_summary,
     },
+    Suite { name: "quick PUMA", fixture: "fixtures/puma_quick.json", summary: puma_summary },
 ];
+
+/// The suite a `--only` key names: the fixture's stem without `_quick` (table2, sim2real,
+/// puma).
+fn selected(s: &Suite, only: Option<&str>) -> bool {
+    only.is_none_or(|k| s.fixture == format!("fixtures/{k}_quick.json"))
+}
+
+/// The `--only S` option of regress and bless (`None`: every suite).
+pub(crate) fn only(rest: &[String]) -> Result<Option<String>, String> {
+    match rest {
+        [] => Ok(None),
+        [flag, key] if flag == "--only" => {
+            if SUITES.iter().any(|s| selected(s, Some(key))) {
+                Ok(Some(key.clone()))
+            } else {
+                Err(format!("unknown suite `{key}` (table2, sim2real, puma)"))
+            }
+        }
+        _ => Err(format!("unknown arguments {rest:?} (--only S)")),
+    }
+}
 
 /// The learners' cells of Table 2, under both scorings.
 const CELLS: [&str; 5] = ["gfi_paper", "gfi_paper_are", "gfi_ours", "rfi", "moore"];
@@ -107,6 +129,77 @@ fn sim2real_summary() -> Option<Value> {
     Some(json!({ "config": results["config"], "reality": results["reality"], "runs": runs }))
 }
 
+fn puma_summary() -> Option<Value> {
+    let out = tidy::workspace_root().join("target/regress-puma");
+    if !run_gfi(&["puma", "--quick"].map(String::from), &out) {
+        return None;
+    }
+    let results = read_json(&out.join("results.json"))?;
+    // Everything but the wall times: the teachers, the references, every learner's summary and
+    // every run's range and longest throw, and the study's numbers.
+    let learners: Vec<Value> = results["learners"]
+        .as_array()?
+        .iter()
+        .map(|l| {
+            let runs: Vec<Value> = l["runs"]
+                .as_array()
+                .map(|rs| {
+                    rs.iter()
+                        .map(|r| {
+                            json!({
+                                "range": r["range"],
+                                "curve": r["curve"],
+                                "hit_share": r["hit_share"],
+                                "longest": r["longest"]["landing"],
+                                "longest_entry": r["longest_entry"],
+                            })
+                        })
+                        .collect()
+                })
+                .unwrap_or_default();
+            json!({ "learner": l["learner"], "summary": l["summary"], "runs": runs })
+        })
+        .collect();
+    let study: Vec<Value> = results["max_throw"]
+        .as_array()?
+        .iter()
+        .map(|m| {
+            let points: Vec<Value> = m["points"]
+                .as_array()
+                .map(|ps| {
+                    ps.iter()
+                        .map(|p| {
+                            json!({
+                                "zeta": p["zeta"],
+                                "natural": p["natural"],
+                                "best_release_time": p["best_release_time"],
+                                "best_landing": p["best_landing"],
+                            })
+                        })
+                        .collect()
+                })
+                .unwrap_or_default();
+            json!({ "motion": m["motion"], "points": points })
+        })
+        .collect();
+    let teachers: Vec<Value> = results["teachers"]
+        .as_array()?
+        .iter()
+        .map(|t| json!({ "amplitude": t["amplitude"], "landing": t["landing"], "effort": t["effort"] }))
+        .collect();
+    let reference =
+        |r: &Value| json!({ "best": r["best"], "thrown": r["thrown"], "landed": r["landed"] });
+    Some(json!({
+        "config": results["config"],
+        "teachers": teachers,
+        "best_monotone": reference(&results["best_monotone"]),
+        "random_ceiling": reference(&results["random_ceiling"]),
+        "learners": learners,
+        "longest": results["longest"]["throw"],
+        "max_throw": study,
+    }))
+}
+
 fn read_json(path: &Path) -> Option<Value> {
     serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
 }
@@ -147,9 +240,9 @@ fn golden_path(s: &Suite) -> PathBuf {
     tidy::workspace_root().join(s.fixture)
 }
 
-pub(crate) fn regress() -> ExitCode {
+pub(crate) fn regress(only: Option<&str>) -> ExitCode {
     let mut failed = false;
-    for s in &SUITES {
+    for s in SUITES.iter().filter(|s| selected(s, only)) {
         let path = golden_path(s);
         let Some(golden) = read_json(&path) else {
             eprintln!("error: {} is missing or not JSON; run `cargo xtask bless`", path.display());
@@ -179,8 +272,8 @@ pub(crate) fn regress() -> ExitCode {
     if failed { ExitCode::FAILURE } else { ExitCode::SUCCESS }
 }
 
-pub(crate) fn bless() -> ExitCode {
-    for s in &SUITES {
+pub(crate) fn bless(only: Option<&str>) -> ExitCode {
+    for s in SUITES.iter().filter(|s| selected(s, only)) {
         let Some(now) = (s.summary)() else {
             eprintln!("error: the {} run failed", s.name);
             return ExitCode::FAILURE;
