@@ -108,6 +108,14 @@ pub fn markdown(p: &Puma, revision: &str, wall_seconds: f64) -> String {
             first,
         );
     }
+    if p.learner(PumaLearner::GfiDiagnostic).is_some() {
+        let _ = writeln!(
+            s,
+            "\n**{}** is a diagnostic, not a configuration under test: our learner with the effort \
+             dimension of the probability-of-success screen switched off, nothing else changed.",
+            PumaLearner::GfiDiagnostic.label()
+        );
+    }
     let _ = writeln!(
         s,
         "\nReferences on the same model and limits: the best monotone throw (both joints' setpoints \
