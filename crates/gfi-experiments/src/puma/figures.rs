@@ -151,7 +151,7 @@ fn max_throw(p: &Puma, m: usize) -> Option<Chart> {
         .enumerate()
         .map(|(i, pt)| Series {
             name: format!(
-                "ζ₁ = {}: best {:.0} mm at {:.2} s",
+                "ζ₁ {}: {:.0} mm, {:.2} s",
                 pt.zeta, pt.best_landing, pt.best_release_time
             ),
             points: pt.curve.clone(),
