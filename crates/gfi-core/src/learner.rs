@@ -11,7 +11,7 @@ use crate::local_linear::{self, EffortModel, LinearEffort, LocalLinearConfig};
 use crate::plant::{ActionBounds, Outcome, Plant, PlantFailure};
 use crate::query::{Penalty, Scored, affine_weights, best_entries};
 use crate::rng::{GfiRng, standard_normal, stream, uniform, weighted_index};
-use crate::screen::{RunningMedian, log_p_within};
+use crate::screen::{RunningMedian, log_p_below, log_p_within};
 use crate::table::{ActionSearch, Entry, Origin, Table};
 
 /// The units of the screen's tolerances and spreads and of the combinations' degeneracy
@@ -44,6 +44,8 @@ pub struct ScreenConfig {
     pub spread_scale: f64,
     /// Whether effort is a screened dimension (GFI: yes; Moore's original: no).
     pub effort_dimension: bool,
+    /// What the effort dimension asks of a candidate (default: the unattainable goal effort).
+    pub effort_target: EffortTarget,
     /// The unattainable goal effort (default 0).
     pub goal_effort: f64,
     /// Effort tolerance τ_e (default 10).
@@ -70,6 +72,7 @@ impl Default for ScreenConfig {
             sigma0: 1.0,
             spread_scale: 1.0,
             effort_dimension: true,
+            effort_target: EffortTarget::Unattainable,
             goal_effort: 0.0,
             effort_tol: 10.0,
             effort_sigma0: 1.0,
@@ -97,6 +100,24 @@ impl ScreenConfig {
             ..Self::default()
         }
     }
+}
+
+/// What the screen's effort dimension counts as success.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum EffortTarget {
+    /// An effort within `effort_tol` of the unattainable `goal_effort` (the spec's reading of
+    /// the paper and Moore's: lower is always likelier to succeed, whatever the goal needs).
+    Unattainable,
+    /// An effort below the incumbent's: the lowest effort among the goal's lowest-penalty
+    /// entries (GFI's combination pool) that reach it within `tol`. Where none does — a goal
+    /// beyond what the table reaches — the effort dimension drops out and reaching the goal is
+    /// success (ours: a long throw needs more effort than any short one, and should not be
+    /// screened out for it).
+    Incumbent,
+    /// [`EffortTarget::Unattainable`] where some entry of the goal's pool reaches it within
+    /// `tol`, nothing beyond: effort is pressed down where the table already reaches, and a
+    /// goal beyond its reach is screened for reaching it only (ours).
+    UnattainableWithinReach,
 }
 
 /// How the n + 1 members of a combination are drawn.
@@ -188,6 +209,18 @@ impl GfiConfig {
             local_linear: None,
             goal_candidates: 1,
         }
+    }
+
+    /// Ours for a range not known in advance (range expansion into an open range, as on the
+    /// flexible PUMA): [`GfiConfig::default`] with the screen's effort dimension asking only
+    /// for less effort than the goal's incumbent ([`EffortTarget::Incumbent`]), so that a goal
+    /// beyond the table's reach is screened for reaching it, and within reach for beating the
+    /// effort the table has there. On a known region [`GfiConfig::default`] is better (it
+    /// presses effort down harder); the measurements are in `docs/gfi-core.md`.
+    pub fn open_range() -> Self {
+        let mut c = Self::default();
+        c.screen.effort_target = EffortTarget::Incumbent;
+        c
     }
 
     /// Candidates one iteration generates at most.
@@ -637,6 +670,8 @@ struct Effective {
     effort_tol: f64,
     effort_sigma0: f64,
     degenerate_tol: f64,
+    /// The goal's incumbent effort ([`EffortTarget::Incumbent`]), when some entry reaches it.
+    incumbent: Option<f64>,
 }
 
 impl<const N: usize, const M: usize> Learner<N, M> {
@@ -762,6 +797,20 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         (if width > 0.0 { width } else { 1.0 }, if effort > 0.0 { effort } else { 1.0 })
     }
 
+    /// The lowest effort among the entries of the current pool (the goal's lowest-penalty
+    /// entries) whose result is within `tol` of `goal` in every component, if any.
+    fn incumbent_effort(&self, goal: &[f64; N], tol: f64) -> Option<f64> {
+        let entries = self.table.entries();
+        self.pool
+            .iter()
+            .filter_map(|s| {
+                let e = &entries[s.index];
+                let r = e.result?;
+                (0..N).all(|k| (r[k] - goal[k]).abs() <= tol).then_some(e.effort)
+            })
+            .reduce(f64::min)
+    }
+
     fn effective(&self, screen: &ScreenConfig, degenerate_tol: f64) -> Effective {
         let (rs, es) = self.scales();
         Effective {
@@ -771,6 +820,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             effort_tol: screen.effort_tol * es,
             effort_sigma0: screen.effort_sigma0 * es,
             degenerate_tol: degenerate_tol * rs,
+            incumbent: None,
         }
     }
 
@@ -1151,7 +1201,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             Method::Rfi(_) => ScreenConfig::default(),
         };
         let degenerate_tol = if let Method::Gfi(g) = &method { g.degenerate_tol } else { 0.0 };
-        let eff = self.effective(&screen, degenerate_tol);
+        let mut eff = self.effective(&screen, degenerate_tol);
         match &method {
             Method::Gfi(g) => {
                 best_entries(
@@ -1162,6 +1212,9 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                     &mut self.pool,
                 );
                 let best = self.pool[0].index;
+                if screen.effort_target != EffortTarget::Unattainable {
+                    eff.incumbent = self.incumbent_effort(&goal, eff.tol);
+                }
                 self.local_modifications(
                     best,
                     g.local_candidates,
@@ -1441,7 +1494,18 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         };
         if screen.effort_dimension {
             let sigma = eff.effort_sigma0 + screen.spread_scale * sens[N] * d;
-            log_p += log_p_within(eff.goal_effort, eff.effort_tol, mu_e, sigma);
+            match (screen.effort_target, eff.incumbent) {
+                (EffortTarget::Unattainable, _) => {
+                    log_p += log_p_within(eff.goal_effort, eff.effort_tol, mu_e, sigma);
+                }
+                (EffortTarget::Incumbent, Some(limit)) => {
+                    log_p += log_p_below(limit, mu_e, sigma);
+                }
+                (EffortTarget::UnattainableWithinReach, Some(_)) => {
+                    log_p += log_p_within(eff.goal_effort, eff.effort_tol, mu_e, sigma);
+                }
+                (EffortTarget::Incumbent | EffortTarget::UnattainableWithinReach, None) => {}
+            }
         }
         (log_p, penalty.of(mu_e, err2.sqrt()), mu_e, nearest)
     }

@@ -31,9 +31,10 @@ use crate::table::{Entry, Origin};
 pub const MAGIC: [u8; 8] = *b"GFILRNR\0";
 /// The format version this build writes and reads. 2: the screen configuration gained
 /// `action_search`; 3: the penalty's effort weight, the screen's units, GFI's local-linear
-/// source and goal candidates, the frontier goal choice and the `LocalLinear` origin. Older
-/// files are refused with `UnsupportedVersion`.
-pub const FORMAT_VERSION: u32 = 3;
+/// source and goal candidates, the frontier goal choice and the `LocalLinear` origin; 4: the
+/// pending proposal (ask/tell), the open-frontier goal choice and the screen's effort target.
+/// Older files are refused with `UnsupportedVersion`.
+pub const FORMAT_VERSION: u32 = 4;
 const HEADER: usize = 8 + 4 + 8;
 
 #[derive(Serialize, Deserialize)]

@@ -47,6 +47,20 @@ pub fn log_interval_probability(a: f64, b: f64) -> f64 {
     }
 }
 
+/// The log probability that N(mu, sigma²) falls below `limit`: log Φ((limit − mu)/sigma),
+/// without cancellation in either tail.
+#[inline]
+pub fn log_p_below(limit: f64, mu: f64, sigma: f64) -> f64 {
+    let z = (limit - mu) / sigma;
+    if z.is_nan() {
+        f64::NEG_INFINITY
+    } else if z < 0.0 {
+        log_q(-z)
+    } else {
+        (-0.5 * libm::erfc(z / std::f64::consts::SQRT_2)).ln_1p()
+    }
+}
+
 /// The log probability that N(mu, sigma²) lands within `tol` of `goal`.
 #[inline]
 pub fn log_p_within(goal: f64, tol: f64, mu: f64, sigma: f64) -> f64 {

@@ -112,7 +112,8 @@ pub struct PumaConfig {
     pub teacher_targets: Vec<f64>,
     /// GFI as the paper describes it ([`GfiConfig::paper`]).
     pub gfi_paper: GfiConfig,
-    /// Our GFI ([`GfiConfig::default`]).
+    /// Our GFI for a range not known in advance ([`GfiConfig::open_range`]: the default's
+    /// effort screen asks only to beat the goal's incumbent).
     pub gfi_ours: GfiConfig,
     /// A diagnostic GFI configuration run beside the others (default: ours without the
     /// effort dimension of the screen), or none.
@@ -147,7 +148,7 @@ impl PumaConfig {
     /// The full run: 20 runs of 100 iterations per learner, 100 000 random commands, a
     /// monotone search of 8000 samples and 8 compass searches, six damping values.
     pub fn full() -> Self {
-        let ours = GfiConfig::default();
+        let ours = GfiConfig::open_range();
         let mut diagnostic = ours.clone();
         diagnostic.screen.effort_dimension = false;
         Self {

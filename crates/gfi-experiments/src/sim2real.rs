@@ -100,7 +100,7 @@ impl SimToRealConfig {
             rounds: 3,
             noise_mm: 3.0,
             timeout_s: 60.0,
-            gfi: GfiConfig::default(),
+            gfi: GfiConfig::open_range(),
             goal: GoalChoice::OpenFrontier {
                 axis: 0,
                 step_fraction: 0.05,
