@@ -347,3 +347,40 @@ fn a_state_of_an_unknown_shape_is_reported_as_such() {
     assert!(Path::new(&path).exists());
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+#[test]
+fn quick_with_a_config_file_takes_the_files_settings_at_the_quick_counts() {
+    let d = tmp("quick-config");
+    std::fs::create_dir_all(&d).unwrap();
+    let json = |args: &[&str]| -> serde_json::Value {
+        let out = gfi().args(args).output().unwrap();
+        assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    // (subcommand, the counts the quick variant sets, a setting only the file changes)
+    for (sub, counts, setting, value) in [
+        ("table2", &["runs", "catch_up_max"][..], "master_seed", serde_json::json!(7)),
+        ("puma", &["runs", "iterations"][..], "accuracy", serde_json::json!(7.5)),
+        (
+            "sim-to-real",
+            &["runs", "real_trials", "sim_trials", "executed", "rounds"][..],
+            "noise_mm",
+            serde_json::json!(7.5),
+        ),
+    ] {
+        let mut full = json(&[sub, "--print-config"]);
+        full[setting] = value.clone();
+        let file = d.join(format!("{sub}.json"));
+        std::fs::write(&file, full.to_string()).unwrap();
+        let quick = json(&[sub, "--quick", "--print-config"]);
+        let f = file.to_str().unwrap();
+        let both = json(&[sub, "--quick", "--config", f, "--print-config"]);
+        let plain = json(&[sub, "--config", f, "--print-config"]);
+        for c in counts {
+            assert_eq!(both[c], quick[c], "{sub}: {c}");
+        }
+        assert_eq!(both[setting], value, "{sub}: the file's {setting}");
+        assert_eq!(plain, full, "{sub}: without --quick the file as it is");
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}

@@ -83,7 +83,8 @@ enum Command {
     /// The paper's Table 2 (rigid throwers): writes results.json, report.md and the figures
     /// (PNG and SVG) into the output directory and prints the report.
     Table2 {
-        /// The quick variant (4 runs per cell, catch-up to 20k tries).
+        /// The quick variant (4 runs per cell, catch-up to 20k tries); with --config, the
+        /// file's settings at those counts.
         #[arg(long)]
         quick: bool,
         /// Runs per cell (overrides the variant's).
@@ -122,7 +123,8 @@ enum Command {
     /// max-throw study; writes results.json, report.md and the figures into the output
     /// directory and prints the report.
     Puma {
-        /// The quick variant (2 runs of 30 iterations, small searches, two damping values).
+        /// The quick variant (2 runs of 30 iterations, small searches, two damping values);
+        /// with --config, the file's settings at 2 runs of 30 iterations.
         #[arg(long)]
         quick: bool,
         /// Runs per learner (overrides the variant's).
@@ -199,7 +201,8 @@ enum Command {
     /// without mental practice on a calibrated crude model; writes results.json, report.md and
     /// the figures into the output directory and prints the report.
     SimToReal {
-        /// The quick variant (2 runs, 40 real trials, 2 rounds of 300 simulated trials).
+        /// The quick variant (2 runs, 40 real trials, 2 rounds of 300 simulated trials); with
+        /// --config, the file's settings at those counts.
         #[arg(long)]
         quick: bool,
         /// Runs (seeds), overriding the variant's.
@@ -401,6 +404,11 @@ fn puma_command(a: PumaArgs) -> Result<(), Stop> {
         None if a.quick => puma::PumaConfig::quick(),
         None => puma::PumaConfig::full(),
     };
+    if a.quick && a.config.is_some() {
+        // As for Table 2: the file's settings at the quick variant's counts.
+        let q = puma::PumaConfig::quick();
+        (cfg.runs, cfg.iterations) = (q.runs, q.iterations);
+    }
     if let Some(r) = a.runs {
         cfg.runs = r;
     }
@@ -525,6 +533,15 @@ fn run(command: Command) -> Result<(), Stop> {
                 None if quick => sim2real::SimToRealConfig::quick(),
                 None => sim2real::SimToRealConfig::full(),
             };
+            if quick && config.is_some() {
+                // As for Table 2: the file's settings at the quick variant's counts.
+                let q = sim2real::SimToRealConfig::quick();
+                cfg.runs = q.runs;
+                cfg.real_trials = q.real_trials;
+                cfg.sim_trials = q.sim_trials;
+                cfg.executed = q.executed;
+                cfg.rounds = q.rounds;
+            }
             if let Some(r) = runs {
                 cfg.runs = r;
             }
