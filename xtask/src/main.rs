@@ -107,85 +107,71 @@ pub(crate) fn run_gfi(gfi_args: &[String], out: &Path) -> bool {
     matches!(Command::new(cargo()).args(&args).current_dir(&root).status(), Ok(s) if s.success())
 }
 
+/// `gfi <subcommand>` with `--quick`, `--runs N` passed on and `--out DIR` (default
+/// `target/<default_out>`): the arguments for [`run_gfi`] and the output directory, or the
+/// usage error.
+fn experiment_args(
+    subcommand: &str,
+    default_out: &str,
+    rest: &[String],
+) -> Result<(Vec<String>, PathBuf), ExitCode> {
+    let mut out = tidy::workspace_root().join("target").join(default_out);
+    let mut args = vec![subcommand.to_string()];
+    let mut it = rest.iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--out" => match it.next() {
+                Some(d) => out = PathBuf::from(d),
+                None => return Err(usage("--out needs a directory")),
+            },
+            "--quick" => args.push(a.clone()),
+            "--runs" => match it.next() {
+                Some(n) if n.parse::<usize>().is_ok() => {
+                    args.push(a.clone());
+                    args.push(n.clone());
+                }
+                _ => return Err(usage("--runs needs a number")),
+            },
+            other => return Err(usage(&format!("unknown argument `{other}`"))),
+        }
+    }
+    Ok((args, out))
+}
+
+fn exit(ok: bool) -> ExitCode {
+    if ok { ExitCode::SUCCESS } else { ExitCode::FAILURE }
+}
+
+/// `gfi table2` in release.
 fn reproduce(rest: &[String]) -> ExitCode {
-    let root = tidy::workspace_root();
-    let mut out = root.join("target/table2");
-    let mut extra = Vec::new();
-    let mut it = rest.iter();
-    while let Some(a) = it.next() {
-        match a.as_str() {
-            "--out" => match it.next() {
-                Some(d) => out = PathBuf::from(d),
-                None => return usage("--out needs a directory"),
-            },
-            "--quick" => extra.push(a.clone()),
-            "--runs" => match it.next() {
-                Some(n) if n.parse::<usize>().is_ok() => {
-                    extra.push(a.clone());
-                    extra.push(n.clone());
-                }
-                _ => return usage("--runs needs a number"),
-            },
-            other => return usage(&format!("unknown argument `{other}`")),
-        }
+    match experiment_args("table2", "table2", rest) {
+        Ok((args, out)) => exit(run_gfi(&args, &out)),
+        Err(code) => code,
     }
-    if run_table2(&extra, &out) { ExitCode::SUCCESS } else { ExitCode::FAILURE }
 }
 
-/// `gfi puma` in release, with `--quick`, `--runs N` and `--out DIR` passed on.
+/// `gfi puma` in release.
 fn reproduce_puma(rest: &[String]) -> ExitCode {
-    let mut out = tidy::workspace_root().join("target/puma");
-    let mut args = vec!["puma".to_string()];
-    let mut it = rest.iter();
-    while let Some(a) = it.next() {
-        match a.as_str() {
-            "--out" => match it.next() {
-                Some(d) => out = PathBuf::from(d),
-                None => return usage("--out needs a directory"),
-            },
-            "--quick" => args.push(a.clone()),
-            "--runs" => match it.next() {
-                Some(n) if n.parse::<usize>().is_ok() => {
-                    args.push(a.clone());
-                    args.push(n.clone());
-                }
-                _ => return usage("--runs needs a number"),
-            },
-            other => return usage(&format!("unknown argument `{other}`")),
-        }
+    match experiment_args("puma", "puma", rest) {
+        Ok((args, out)) => exit(run_gfi(&args, &out)),
+        Err(code) => code,
     }
-    if run_gfi(&args, &out) { ExitCode::SUCCESS } else { ExitCode::FAILURE }
 }
 
+/// `gfi sim-to-real` in release, after building its real plant.
 fn sim_to_real(rest: &[String]) -> ExitCode {
-    let root = tidy::workspace_root();
-    let mut out = root.join("target/sim-to-real");
-    let mut args = vec!["sim-to-real".to_string()];
-    let mut it = rest.iter();
-    while let Some(a) = it.next() {
-        match a.as_str() {
-            "--out" => match it.next() {
-                Some(d) => out = PathBuf::from(d),
-                None => return usage("--out needs a directory"),
-            },
-            "--quick" => args.push(a.clone()),
-            "--runs" => match it.next() {
-                Some(n) if n.parse::<usize>().is_ok() => {
-                    args.push(a.clone());
-                    args.push(n.clone());
-                }
-                _ => return usage("--runs needs a number"),
-            },
-            other => return usage(&format!("unknown argument `{other}`")),
-        }
+    match experiment_args("sim-to-real", "sim-to-real", rest) {
+        Ok((args, out)) => exit(build_reality() && run_gfi(&args, &out)),
+        Err(code) => code,
     }
+}
+
+/// Builds `gfi-reality` (crate flex-reality) in release, beside the `gfi` it serves.
+pub(crate) fn build_reality() -> bool {
     let build = ["build", "--release", "--locked", "-q", "-p", "flex-reality"];
     eprintln!("== cargo {}", build.join(" "));
-    match Command::new(cargo()).args(build).current_dir(&root).status() {
-        Ok(s) if s.success() => {}
-        _ => return ExitCode::FAILURE,
-    }
-    if run_gfi(&args, &out) { ExitCode::SUCCESS } else { ExitCode::FAILURE }
+    let status = Command::new(cargo()).args(build).current_dir(tidy::workspace_root()).status();
+    matches!(status, Ok(s) if s.success())
 }
 
 /// `cargo +nightly fuzz run <target> -- -max_total_time=<seconds>` in the repository root (the

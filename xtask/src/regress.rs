@@ -87,11 +87,7 @@ fn table2_summary() -> Option<Value> {
 fn sim2real_summary() -> Option<Value> {
     let root = tidy::workspace_root();
     let out = root.join("target/regress-sim2real");
-    let built = std::process::Command::new(crate::cargo())
-        .args(["build", "--release", "--locked", "-q", "-p", "flex-reality"])
-        .current_dir(&root)
-        .status();
-    if !matches!(built, Ok(s) if s.success()) {
+    if !crate::build_reality() {
         return None;
     }
     let args = ["sim-to-real", "--quick"].map(String::from);

@@ -155,6 +155,22 @@ struct Split {
     right_lo: f64,
 }
 
+impl Split {
+    /// The nearer and the farther child for a query at coordinate `qa` along the split's axis,
+    /// each with its gap along that axis, never below the parent's gap `g` (both descents).
+    #[inline(always)]
+    fn near_far(&self, qa: f64, g: f64) -> ((u32, f64), (u32, f64)) {
+        let (gl, gr) = (qa - self.left_hi, self.right_lo - qa);
+        let gl = if gl > g { gl } else { g };
+        let gr = if gr > g { gr } else { g };
+        if gl <= gr {
+            ((self.left, gl), (self.right, gr))
+        } else {
+            ((self.right, gr), (self.left, gl))
+        }
+    }
+}
+
 /// The distance screen of a leaf: its points' coordinates coded on a grid of 256 steps across
 /// the leaf's box, so that a scan reads `D` bytes per point instead of the point's `8 D` (the
 /// scans of the nearest-action search are bound by memory once the index outgrows the caches).
@@ -515,14 +531,7 @@ impl<const D: usize> KdForest<D> {
                 }
                 let a = sp.axis as usize;
                 let g = gaps[a];
-                let (gl, gr) = (q[a] - sp.left_hi, sp.right_lo - q[a]);
-                let gl = if gl > g { gl } else { g };
-                let gr = if gr > g { gr } else { g };
-                let ((near, gn), (far, gf)) = if gl <= gr {
-                    ((sp.left, gl), (sp.right, gr))
-                } else {
-                    ((sp.right, gr), (sp.left, gl))
-                };
+                let ((near, gn), (far, gf)) = sp.near_far(q[a], g);
                 // A child's squared bound differs from its parent's in one term. The change is
                 // scaled like the whole sum in `gaps_dist2`, so the bound keeps its relative
                 // margin of 10⁻¹² below the distance (the difference of two squares rounds by
@@ -617,14 +626,7 @@ impl<const D: usize> KdForest<D> {
                 }
                 let a = sp.axis as usize;
                 let g = gaps[a];
-                let (gl, gr) = (q[a] - sp.left_hi, sp.right_lo - q[a]);
-                let gl = if gl > g { gl } else { g };
-                let gr = if gr > g { gr } else { g };
-                let ((near, gn), (far, gf)) = if gl <= gr {
-                    ((sp.left, gl), (sp.right, gr))
-                } else {
-                    ((sp.right, gr), (sp.left, gl))
-                };
+                let ((near, gn), (far, gf)) = sp.near_far(q[a], g);
                 let g2 = g * g;
                 let bf2 = here2 + (gf * gf - g2) * (1.0 - 1e-12);
                 if bf2 <= lim2 {

@@ -845,6 +845,19 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         Ok(())
     }
 
+    /// The next trial as a seed: no goal, no screen.
+    fn seed_trial(&self, action: [f64; M]) -> Pending<N, M> {
+        Pending {
+            id: self.iteration + 1,
+            action,
+            origin: Origin::Seed,
+            goal: None,
+            log_p: None,
+            candidates: 0,
+            nearest: None,
+        }
+    }
+
     /// Executes a seed action and stores the trial.
     fn execute_seed<P: Plant<N, M>>(
         &mut self,
@@ -853,15 +866,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
     ) -> Result<StepReport<N, M>, GfiError> {
         // Checked before the plant runs, so no trial is executed that cannot be stored.
         limits::at_most("table entries", self.table.len() + 1, limits::MAX_ENTRIES)?;
-        let p = Pending {
-            id: self.iteration + 1,
-            action,
-            origin: Origin::Seed,
-            goal: None,
-            log_p: None,
-            candidates: 0,
-            nearest: None,
-        };
+        let p = self.seed_trial(action);
         let outcome = plant.execute(&action);
         self.store(&p, outcome)
     }
@@ -1002,15 +1007,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             return Err(GfiError::ProposalPending { id: p.id });
         }
         limits::at_most("table entries", self.table.len() + 1, limits::MAX_ENTRIES)?;
-        let p = Pending {
-            id: self.iteration + 1,
-            action,
-            origin: Origin::Seed,
-            goal: None,
-            log_p: None,
-            candidates: 0,
-            nearest: None,
-        };
+        let p = self.seed_trial(action);
         self.store(&p, outcome)
     }
 

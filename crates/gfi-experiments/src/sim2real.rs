@@ -478,7 +478,7 @@ pub fn table_range<P: Plant<1, ACTION_DIM>>(
     learner: &Learner<1, ACTION_DIM>,
     truth: &mut P,
     start: f64,
-) -> Result<f64, ExperimentError> {
+) -> f64 {
     let bounds = truth.bounds();
     let penalty = learner.config().penalty;
     let span = (learner.table().extent(0) + 10.0 - start).max(0.0);
@@ -487,7 +487,7 @@ pub fn table_range<P: Plant<1, ACTION_DIM>>(
         let b = query::bracketed_action(learner.table(), &[d], &penalty, 32, &bounds).ok()?;
         truth.execute(&b.action).ok().map(|o| (o.result[0], o.effort))
     });
-    Ok(scan.end.unwrap_or(start - 10.0))
+    scan.end.unwrap_or(start - 10.0)
 }
 
 /// The mean best-entry effort over goals in [lo, hi] (10 mm grid).
@@ -609,7 +609,7 @@ fn evaluate(
 ) -> Result<Evaluation, ExperimentError> {
     Ok(Evaluation {
         real_trials: l.iteration(),
-        range_mm: table_range(l, truth, start)?,
+        range_mm: table_range(l, truth, start),
         longest_mm: l.table().extent(0),
         medium_effort: band_effort(l, band[0], band[1])?,
     })
@@ -685,7 +685,7 @@ fn one_run(
     let mut alone = Learner::<1, ACTION_DIM>::new(lc, real.bounds())?;
     seed_with(&mut alone, &mut real, 0, None)?;
     drive_with(&mut alone, &mut real, cfg.real_trials, None)?;
-    let first_range = table_range(&alone, &mut truth, start)?;
+    let first_range = table_range(&alone, &mut truth, start);
     let third = (first_range - start).max(30.0) / 3.0;
     let band = [start + third, start + 2.0 * third];
     let mut practice = alone.clone();

@@ -8,7 +8,7 @@
 //! errors exit with status 2. Arguments are checked before anything is created on disk.
 
 use std::io::{self, Write};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -279,10 +279,36 @@ fn parse_learner(s: &str) -> Result<LearnerKind, String> {
         .ok_or_else(|| format!("unknown learner `{s}` (gfi, gfi-paper, gfi-paper-are, rfi, moore)"))
 }
 
-fn print_summary(s: &single::Summary) -> Result<(), Stop> {
-    for p in &s.removed_stale {
+/// A configuration file of `what` ("a Table 2", …) configuration.
+fn read_config<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Result<T, Stop> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Stop::Failed(format!("read {}: {e}", path.display())))?;
+    serde_json::from_str(&text)
+        .map_err(|e| Stop::Failed(format!("{}: not {what} configuration: {e}", path.display())))
+}
+
+/// `--print-config`: the configuration as pretty JSON on standard output.
+fn say_config<T: serde::Serialize>(cfg: &T) -> Result<(), Stop> {
+    let json = serde_json::to_string_pretty(cfg)
+        .map_err(|e| Stop::Failed(format!("cannot encode the configuration: {e}")))?;
+    say(&format!("{json}\n"))
+}
+
+fn note_removed_stale(removed: &[PathBuf]) {
+    for p in removed {
         note(&format!("removed a stale temporary file of a killed run: {}", p.display()));
     }
+}
+
+/// Prepares an experiment's output directory, saying which stale temporaries it removed.
+fn prepare_out(out: &Path) -> Result<runner::OutputDir, Stop> {
+    let dir = runner::OutputDir::prepare(out)?;
+    note_removed_stale(dir.removed_stale());
+    Ok(dir)
+}
+
+fn print_summary(s: &single::Summary) -> Result<(), Stop> {
+    note_removed_stale(&s.removed_stale);
     say(&format!(
         "iterations {} entries {} performance {:.3} (error {:.3} mm, effort {:.3})\n",
         s.iterations, s.entries, s.performance.penalty, s.performance.error, s.performance.effort
@@ -324,13 +350,7 @@ fn table2_command(a: Table2Args) -> Result<(), Stop> {
     } = a;
     let (out, revision) = (out.as_path(), revision.as_str());
     let mut cfg = match &config {
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .map_err(|e| Stop::Failed(format!("read {}: {e}", path.display())))?;
-            serde_json::from_str::<Table2Config>(&text).map_err(|e| {
-                Stop::Failed(format!("{}: not a Table 2 configuration: {e}", path.display()))
-            })?
-        }
+        Some(path) => read_config::<Table2Config>(path, "a Table 2")?,
         None if quick => Table2Config::quick(),
         None => Table2Config::full(),
     };
@@ -356,14 +376,9 @@ fn table2_command(a: Table2Args) -> Result<(), Stop> {
     // Settings first, then the directory, then the run.
     cfg.validate()?;
     if print_config {
-        let json = serde_json::to_string_pretty(&cfg)
-            .map_err(|e| Stop::Failed(format!("cannot encode the configuration: {e}")))?;
-        return say(&format!("{json}\n"));
+        return say_config(&cfg);
     }
-    let dir = runner::OutputDir::prepare(out)?;
-    for p in dir.removed_stale() {
-        note(&format!("removed a stale temporary file of a killed run: {}", p.display()));
-    }
+    prepare_out(out)?;
     let start = Instant::now();
     let bar = runner::progress_bar(table2::job_count(&cfg), "learner runs");
     let result = runner::in_pool(threads, || table2::run_with_progress(&cfg, &|| bar.inc(1)))?;
@@ -394,13 +409,7 @@ struct PumaArgs {
 
 fn puma_command(a: PumaArgs) -> Result<(), Stop> {
     let mut cfg = match &a.config {
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .map_err(|e| Stop::Failed(format!("read {}: {e}", path.display())))?;
-            serde_json::from_str::<puma::PumaConfig>(&text).map_err(|e| {
-                Stop::Failed(format!("{}: not a flexible-PUMA configuration: {e}", path.display()))
-            })?
-        }
+        Some(path) => read_config::<puma::PumaConfig>(path, "a flexible-PUMA")?,
         None if a.quick => puma::PumaConfig::quick(),
         None => puma::PumaConfig::full(),
     };
@@ -421,14 +430,9 @@ fn puma_command(a: PumaArgs) -> Result<(), Stop> {
     // Settings first, then the directory, then the run.
     cfg.validate()?;
     if a.print_config {
-        let json = serde_json::to_string_pretty(&cfg)
-            .map_err(|e| Stop::Failed(format!("cannot encode the configuration: {e}")))?;
-        return say(&format!("{json}\n"));
+        return say_config(&cfg);
     }
-    let dir = runner::OutputDir::prepare(&a.out)?;
-    for p in dir.removed_stale() {
-        note(&format!("removed a stale temporary file of a killed run: {}", p.display()));
-    }
+    prepare_out(&a.out)?;
     let start = Instant::now();
     let bar = runner::progress_bar(puma::job_count(&cfg), "jobs");
     let result = runner::in_pool(a.threads, || puma::run_with_progress(&cfg, &|| bar.inc(1)))?;
@@ -520,16 +524,7 @@ fn run(command: Command) -> Result<(), Stop> {
             print_config,
         } => {
             let mut cfg = match &config {
-                Some(path) => {
-                    let text = std::fs::read_to_string(path)
-                        .map_err(|e| Stop::Failed(format!("read {}: {e}", path.display())))?;
-                    serde_json::from_str::<sim2real::SimToRealConfig>(&text).map_err(|e| {
-                        Stop::Failed(format!(
-                            "{}: not a sim-to-real configuration: {e}",
-                            path.display()
-                        ))
-                    })?
-                }
+                Some(path) => read_config::<sim2real::SimToRealConfig>(path, "a sim-to-real")?,
                 None if quick => sim2real::SimToRealConfig::quick(),
                 None => sim2real::SimToRealConfig::full(),
             };
@@ -550,9 +545,7 @@ fn run(command: Command) -> Result<(), Stop> {
             }
             cfg.validate()?;
             if print_config {
-                let json = serde_json::to_string_pretty(&cfg)
-                    .map_err(|e| Stop::Failed(format!("cannot encode the configuration: {e}")))?;
-                return say(&format!("{json}\n"));
+                return say_config(&cfg);
             }
             let reality = match reality {
                 Some(program) => sim2real::RealityCommand { program, args: Vec::new() },
@@ -564,10 +557,7 @@ fn run(command: Command) -> Result<(), Stop> {
                     reality.program.display()
                 )));
             }
-            let dir = runner::OutputDir::prepare(&out)?;
-            for p in dir.removed_stale() {
-                note(&format!("removed a stale temporary file of a killed run: {}", p.display()));
-            }
+            prepare_out(&out)?;
             let start = Instant::now();
             let bar = runner::progress_bar(sim2real::job_count(&cfg), "runs");
             let result = runner::in_pool(threads, || {
