@@ -79,6 +79,17 @@ impl Region {
     }
 }
 
+/// The part of the task space a goal is drawn from ([`GoalChoice::draw_part`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GoalPart {
+    /// A choice with a single part (all but [`GoalChoice::OpenFrontier`]).
+    Whole,
+    /// Just beyond the capability.
+    Frontier,
+    /// Inside the explored range.
+    Inside,
+}
+
 /// How goals are chosen.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum GoalChoice {
@@ -192,9 +203,41 @@ impl GoalChoice {
         Ok(())
     }
 
-    /// Draws a goal.
+    /// Draws a goal: [`GoalChoice::draw_part`], then [`GoalChoice::choose_in`].
     pub fn choose<const N: usize, const M: usize>(
         &self,
+        region: &Region,
+        table: &Table<N, M>,
+        rng: &mut GfiRng,
+    ) -> Result<[f64; N], GfiError> {
+        let part = self.draw_part(rng);
+        self.choose_in(part, region, table, rng)
+    }
+
+    /// Draws which part of the task space a goal comes from: for
+    /// [`GoalChoice::OpenFrontier`] one draw decides frontier (probability `frontier_share`)
+    /// or inside, whatever the share, so that the stream does not depend on it; the other
+    /// choices have one part and draw nothing. A learner that draws several goals and aims at
+    /// the hardest draws the part once, so that the share holds for the goals it aims at.
+    pub fn draw_part(&self, rng: &mut GfiRng) -> GoalPart {
+        match self {
+            GoalChoice::OpenFrontier { frontier_share, .. } => {
+                if uniform01(rng) < *frontier_share {
+                    GoalPart::Frontier
+                } else {
+                    GoalPart::Inside
+                }
+            }
+            _ => GoalPart::Whole,
+        }
+    }
+
+    /// Draws a goal from `part` (see [`GoalChoice::draw_part`]; a part that does not apply to
+    /// this choice, such as [`GoalPart::Whole`] for [`GoalChoice::OpenFrontier`], draws as the
+    /// frontier).
+    pub fn choose_in<const N: usize, const M: usize>(
+        &self,
+        part: GoalPart,
         region: &Region,
         table: &Table<N, M>,
         rng: &mut GfiRng,
@@ -224,15 +267,14 @@ impl GoalChoice {
                 let r = reach(*axis).max(lo);
                 hi[*axis] = r + (step_fraction * r.abs()).max(*min_step);
             }
-            GoalChoice::OpenFrontier { axis, step_fraction, min_step, frontier_share } => {
+            GoalChoice::OpenFrontier { axis, step_fraction, min_step, .. } => {
                 let l = region.lower[*axis];
                 let c = table.extent(*axis).max(l);
-                // One draw decides, whatever the share, so the stream does not depend on it.
-                if uniform01(rng) < *frontier_share {
+                if part == GoalPart::Inside {
+                    hi[*axis] = c;
+                } else {
                     lo[*axis] = c;
                     hi[*axis] = c + (step_fraction * c.abs()).max(*min_step);
-                } else {
-                    hi[*axis] = c;
                 }
             }
         }

@@ -1145,15 +1145,17 @@ impl<const N: usize, const M: usize> Learner<N, M> {
     }
 
     /// The goal of a guided iteration: one draw of the configured goal choice, or for GFI with
-    /// `goal_candidates` = k > 1 the hardest of k draws, the one whose best entry has the
-    /// largest penalty (ours).
+    /// `goal_candidates` = k > 1 the hardest of k draws from one part of the task space
+    /// ([`GoalChoice::draw_part`], drawn once), the one whose best entry has the largest
+    /// penalty (ours).
     fn choose_goal(&mut self) -> Result<[f64; N], GfiError> {
         let k = match &self.config.method {
             Method::Gfi(g) => g.goal_candidates.max(1),
             _ => 1,
         };
         let (region, goal_choice) = (&self.config.region, &self.config.goal);
-        let mut chosen = goal_choice.choose(region, &self.table, &mut self.rng)?;
+        let part = goal_choice.draw_part(&mut self.rng);
+        let mut chosen = goal_choice.choose_in(part, region, &self.table, &mut self.rng)?;
         if k == 1 {
             return Ok(chosen);
         }
@@ -1161,7 +1163,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         best_entries(&self.table, &chosen, &penalty, 1, &mut self.pool);
         let mut hardest = self.pool.first().map_or(f64::INFINITY, |s| s.penalty);
         for _ in 1..k {
-            let g = goal_choice.choose(region, &self.table, &mut self.rng)?;
+            let g = goal_choice.choose_in(part, region, &self.table, &mut self.rng)?;
             best_entries(&self.table, &g, &penalty, 1, &mut self.pool);
             let p = self.pool.first().map_or(f64::INFINITY, |s| s.penalty);
             if p > hardest {

@@ -80,7 +80,7 @@ pub mod screen;
 mod table;
 
 pub use error::GfiError;
-pub use goal::{GoalChoice, Region};
+pub use goal::{GoalChoice, GoalPart, Region};
 pub use learner::{
     CombinationWeighting, EffortTarget, GfiConfig, Learner, LearnerConfig, Method, MooreConfig,
     Proposal, RfiConfig, ScreenConfig, StepReport, Units,

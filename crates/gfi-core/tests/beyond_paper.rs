@@ -101,15 +101,23 @@ fn frontier_goals_lie_just_beyond_the_capability_until_the_range_is_covered() {
 
 /// The open frontier: a goal lies on [c, c + max(f·|c|, min_step)] with the stated share and
 /// in [lower, c] otherwise, c the largest result seen; the region's upper end is never
-/// consulted, so the capability goes past it. It is saved and restored with the state.
+/// consulted, so the capability goes past it. It is saved and restored with the state. The
+/// share holds for the goals GFI aims at also when it aims at the hardest of 3 (the part is
+/// drawn once: three independent draws would put 1 − 0.5³ = 87.5 % of the aimed goals on the
+/// frontier, since a goal beyond the reach is always the hardest).
 #[test]
 fn open_frontier_goals_follow_the_capability_past_the_region() {
+    open_frontier_case(GfiConfig::paper());
+    open_frontier_case(GfiConfig { goal_candidates: 3, ..GfiConfig::paper() });
+}
+
+fn open_frontier_case(gfi: GfiConfig) {
     let plant = Linear::<1, 12>::new(100.0, 6.0);
     let region = Region::new(vec![100.0], vec![1000.0]);
     let (f, min_step, share) = (0.05, 20.0, 0.5);
     let goal =
         GoalChoice::OpenFrontier { axis: 0, step_fraction: f, min_step, frontier_share: share };
-    let mut l = learner(GfiConfig::paper(), goal.clone(), &plant, region.clone(), 3);
+    let mut l = learner(gfi, goal.clone(), &plant, region.clone(), 3);
     let mut p = plant.clone();
     l.seed(&mut p, &axis_seeds::<12>()).unwrap();
     let (mut frontier, n) = (0usize, 400usize);
