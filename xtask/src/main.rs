@@ -39,8 +39,8 @@ fn main() -> ExitCode {
     let task = args.first().map(String::as_str);
     let rest = if args.is_empty() { &[][..] } else { &args[1..] };
     match task {
-        Some("reproduce-table2") => reproduce(rest),
-        Some("reproduce-puma") => reproduce_puma(rest),
+        Some("reproduce-table2") => experiment("table2", rest),
+        Some("reproduce-puma") => experiment("puma", rest),
         Some("regress") => match regress::only(rest) {
             Ok(only) => regress::regress(only.as_deref()),
             Err(e) => usage(&e),
@@ -51,7 +51,7 @@ fn main() -> ExitCode {
         },
         Some("ci") => ci(),
         Some("fuzz") => fuzz(rest),
-        Some("sim-to-real") => sim_to_real(rest),
+        Some("sim-to-real") => experiment("sim-to-real", rest),
         Some("help") | Some("--help") | Some("-h") | None => {
             print!("{HELP}");
             ExitCode::SUCCESS
@@ -83,13 +83,6 @@ pub(crate) fn revision(root: &Path) -> String {
     rev
 }
 
-/// Runs `gfi table2` in release with `extra` arguments.
-pub(crate) fn run_table2(extra: &[String], out: &Path) -> bool {
-    let mut args = vec!["table2".to_string()];
-    args.extend(extra.iter().cloned());
-    run_gfi(&args, out)
-}
-
 /// Runs `gfi <args> --out <out> --revision <rev>` in release.
 pub(crate) fn run_gfi(gfi_args: &[String], out: &Path) -> bool {
     let root = tidy::workspace_root();
@@ -108,14 +101,10 @@ pub(crate) fn run_gfi(gfi_args: &[String], out: &Path) -> bool {
 }
 
 /// `gfi <subcommand>` with `--quick`, `--runs N` passed on and `--out DIR` (default
-/// `target/<default_out>`): the arguments for [`run_gfi`] and the output directory, or the
+/// `target/<subcommand>`): the arguments for [`run_gfi`] and the output directory, or the
 /// usage error.
-fn experiment_args(
-    subcommand: &str,
-    default_out: &str,
-    rest: &[String],
-) -> Result<(Vec<String>, PathBuf), ExitCode> {
-    let mut out = tidy::workspace_root().join("target").join(default_out);
+fn experiment_args(subcommand: &str, rest: &[String]) -> Result<(Vec<String>, PathBuf), ExitCode> {
+    let mut out = tidy::workspace_root().join("target").join(subcommand);
     let mut args = vec![subcommand.to_string()];
     let mut it = rest.iter();
     while let Some(a) = it.next() {
@@ -138,32 +127,15 @@ fn experiment_args(
     Ok((args, out))
 }
 
-fn exit(ok: bool) -> ExitCode {
-    if ok { ExitCode::SUCCESS } else { ExitCode::FAILURE }
-}
-
-/// `gfi table2` in release.
-fn reproduce(rest: &[String]) -> ExitCode {
-    match experiment_args("table2", "table2", rest) {
-        Ok((args, out)) => exit(run_gfi(&args, &out)),
-        Err(code) => code,
-    }
-}
-
-/// `gfi puma` in release.
-fn reproduce_puma(rest: &[String]) -> ExitCode {
-    match experiment_args("puma", "puma", rest) {
-        Ok((args, out)) => exit(run_gfi(&args, &out)),
-        Err(code) => code,
-    }
-}
-
-/// `gfi sim-to-real` in release, after building its real plant.
-fn sim_to_real(rest: &[String]) -> ExitCode {
-    match experiment_args("sim-to-real", "sim-to-real", rest) {
-        Ok((args, out)) => exit(build_reality() && run_gfi(&args, &out)),
-        Err(code) => code,
-    }
+/// `gfi <subcommand>` in release (see [`experiment_args`]); sim-to-real builds its real plant
+/// first.
+fn experiment(subcommand: &str, rest: &[String]) -> ExitCode {
+    let (args, out) = match experiment_args(subcommand, rest) {
+        Ok(a) => a,
+        Err(code) => return code,
+    };
+    let ready = subcommand != "sim-to-real" || build_reality();
+    if ready && run_gfi(&args, &out) { ExitCode::SUCCESS } else { ExitCode::FAILURE }
 }
 
 /// Builds `gfi-reality` (crate flex-reality) in release, beside the `gfi` it serves.

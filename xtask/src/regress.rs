@@ -11,7 +11,7 @@ use std::process::ExitCode;
 
 use serde_json::{Value, json};
 
-use crate::{run_gfi, run_table2, tidy};
+use crate::{run_gfi, tidy};
 
 const TOLERANCE: f64 = 1e-9;
 
@@ -59,7 +59,7 @@ const SCORINGS: [&str; 2] = ["best_entry", "bracketing"];
 
 fn table2_summary() -> Option<Value> {
     let out = tidy::workspace_root().join("target/regress");
-    if !run_table2(&["--quick".to_string()], &out) {
+    if !run_gfi(&["table2", "--quick"].map(String::from), &out) {
         return None;
     }
     let results = read_json(&out.join("results.json"))?;
