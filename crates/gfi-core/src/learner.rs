@@ -4,12 +4,12 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::GfiError;
-use crate::goal::{GoalChoice, Region};
+use crate::goal::{GoalChoice, GoalPart, Region};
 use crate::index::SearchScratch;
 use crate::limits;
 use crate::local_linear::{self, EffortModel, LinearEffort, LocalLinearConfig};
 use crate::plant::{ActionBounds, Outcome, Plant, PlantFailure};
-use crate::query::{Penalty, Scored, affine_weights, best_entries};
+use crate::query::{BracketRule, Penalty, Scored, affine_weights, best_entries, bracket_into};
 use crate::rng::{GfiRng, standard_normal, stream, uniform, weighted_index};
 use crate::screen::{RunningMedian, log_p_below, log_p_within};
 use crate::table::{ActionSearch, Entry, Origin, Table};
@@ -140,6 +140,28 @@ impl CombinationWeighting {
     }
 }
 
+/// How GFI picks a goal inside the explored range ([`GoalPart::Inside`], drawn by
+/// [`GoalChoice::OpenFrontier`]); goals from other parts are unaffected.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[non_exhaustive]
+pub enum InsideGoals {
+    /// As every other goal: the hardest of `goal_candidates` draws.
+    #[default]
+    Hardest,
+    /// Checks the operation-mode lookup where it is least sure, and mends where it misses
+    /// (ours). Among `draws` uniform draws inside the range, the goal whose bracket
+    /// ([`crate::query::bracketed_action_by`] with [`BracketRule::LeastSpread`] from the
+    /// `combination_pool` lowest-penalty entries) spreads most, a goal without a bracket first,
+    /// is the trial's goal, and the trial is the bracket's action itself, unscreened (origin
+    /// `Combination`, one candidate). When it lands farther from the goal than the screen's
+    /// tolerance, that goal is the learner's hole: the next inside goal is the hole, searched
+    /// for as any goal. Every check is a counted trial and is stored.
+    VerifyLookup {
+        /// Goals drawn (≥ 1).
+        draws: usize,
+    },
+}
+
 /// Guided Table Fill In. `GfiConfig::default()` is our best learner; [`GfiConfig::paper`] is
 /// the paper's algorithm with the spec's defaults.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -168,6 +190,10 @@ pub struct GfiConfig {
     /// Goals drawn per iteration; GFI aims at the one whose best entry has the largest penalty
     /// (ours: 3; the paper's single draw: 1).
     pub goal_candidates: usize,
+    /// How goals inside the explored range are picked (ours; the paper and
+    /// [`GfiConfig::default`]: [`InsideGoals::Hardest`]).
+    #[serde(default)]
+    pub inside_goals: InsideGoals,
 }
 
 impl Default for GfiConfig {
@@ -208,6 +234,7 @@ impl GfiConfig {
             screen: ScreenConfig::default(),
             local_linear: None,
             goal_candidates: 1,
+            inside_goals: InsideGoals::Hardest,
         }
     }
 
@@ -435,6 +462,16 @@ impl LearnerConfig {
                     });
                 }
                 limits::at_most("goal candidates", g.goal_candidates, limits::MAX_CANDIDATES)?;
+                if let InsideGoals::VerifyLookup { draws } = g.inside_goals {
+                    if draws == 0 {
+                        return Err(GfiError::InvalidConfig {
+                            name: "inside goal draws",
+                            value: 0.0,
+                            reason: "must be >= 1",
+                        });
+                    }
+                    limits::at_most("inside goal draws", draws, limits::MAX_CANDIDATES)?;
+                }
                 if let Some(ll) = &g.local_linear {
                     if ll.neighbours == 0 {
                         return Err(GfiError::InvalidConfig {
@@ -560,6 +597,9 @@ pub struct Learner<const N: usize, const M: usize> {
     local_points: Vec<([f64; M], [f64; N], f64)>,
     /// The proposal waiting for its outcome (saved with the state).
     pub(crate) pending: Option<Pending<N, M>>,
+    /// A goal whose lookup check missed ([`InsideGoals::VerifyLookup`]): the next goal
+    /// inside the range (saved with the state).
+    pub(crate) hole: Option<[f64; N]>,
 }
 
 /// A trial proposed and not yet recorded: what [`Learner::propose`] returns.
@@ -592,6 +632,9 @@ pub(crate) struct Pending<const N: usize, const M: usize> {
     pub(crate) candidates: usize,
     /// `Some(x)`: the screen's answer x; `None`: search when the outcome arrives.
     pub(crate) nearest: Option<Option<(usize, f64)>>,
+    /// Whether the trial checks the operation-mode lookup for `goal`
+    /// ([`InsideGoals::VerifyLookup`]).
+    pub(crate) checks_lookup: bool,
 }
 
 impl<const N: usize, const M: usize> Pending<N, M> {
@@ -709,6 +752,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             neighbours: Vec::new(),
             local_points: Vec::new(),
             pending: None,
+            hole: None,
         })
     }
 
@@ -855,6 +899,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             log_p: None,
             candidates: 0,
             nearest: None,
+            checks_lookup: false,
         }
     }
 
@@ -910,6 +955,13 @@ impl<const N: usize, const M: usize> Learner<N, M> {
     ) -> Result<StepReport<N, M>, GfiError> {
         let outcome = Self::check_outcome(outcome)?;
         let action = p.action;
+        if p.checks_lookup
+            && let Some(g) = p.goal
+        {
+            let tol = self.screen().map_or(0.0, |s| self.effective(s, 0.0).tol);
+            let hit = outcome.as_ref().is_some_and(|o| crate::table::dist(&o.result, &g) <= tol);
+            self.hole = (!hit).then_some(g);
+        }
         if let Some(o) = &outcome {
             // Sensitivities against the nearest stored action, before this entry is added.
             let search = self.screen().map(|s| s.action_search).unwrap_or_default();
@@ -1047,6 +1099,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                     log_p: None,
                     candidates: 0,
                     nearest: None,
+                    checks_lookup: false,
                 }
             }
             Method::Gfi(_) | Method::Moore(_) => self.guided_proposal(model, None)?,
@@ -1147,17 +1200,46 @@ impl<const N: usize, const M: usize> Learner<N, M> {
     /// The goal of a guided iteration: one draw of the configured goal choice, or for GFI with
     /// `goal_candidates` = k > 1 the hardest of k draws from one part of the task space
     /// ([`GoalChoice::draw_part`], drawn once), the one whose best entry has the largest
-    /// penalty (ours).
-    fn choose_goal(&mut self) -> Result<[f64; N], GfiError> {
+    /// penalty (ours). With [`InsideGoals::VerifyLookup`] an inside goal is the hole, or the
+    /// goal whose lookup to check, returned with the bracket's action to execute.
+    fn choose_goal(&mut self) -> Result<([f64; N], Option<[f64; M]>), GfiError> {
         let k = match &self.config.method {
             Method::Gfi(g) => g.goal_candidates.max(1),
             _ => 1,
         };
         let (region, goal_choice) = (&self.config.region, &self.config.goal);
         let part = goal_choice.draw_part(&mut self.rng);
+        if let (GoalPart::Inside, Method::Gfi(g)) = (part, &self.config.method)
+            && let InsideGoals::VerifyLookup { draws } = g.inside_goals
+        {
+            if let Some(h) = self.hole.take() {
+                return Ok((h, None));
+            }
+            let pool = g.combination_pool;
+            let mut chosen: Option<([f64; N], [f64; M], f64)> = None;
+            for _ in 0..draws {
+                let goal = goal_choice.choose_in(part, region, &self.table, &mut self.rng)?;
+                let b = bracket_into(
+                    &self.table,
+                    &goal,
+                    &self.config.penalty,
+                    pool,
+                    &self.bounds,
+                    BracketRule::LeastSpread,
+                    &mut self.pool,
+                )?;
+                let spread = if b.bracketed { b.spread } else { f64::INFINITY };
+                if chosen.is_none_or(|(_, _, s)| spread > s) {
+                    chosen = Some((goal, b.action, spread));
+                }
+            }
+            if let Some((goal, action, _)) = chosen {
+                return Ok((goal, Some(action)));
+            }
+        }
         let mut chosen = goal_choice.choose_in(part, region, &self.table, &mut self.rng)?;
         if k == 1 {
-            return Ok(chosen);
+            return Ok((chosen, None));
         }
         let penalty = self.config.penalty;
         best_entries(&self.table, &chosen, &penalty, 1, &mut self.pool);
@@ -1170,7 +1252,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                 (chosen, hardest) = (g, p);
             }
         }
-        Ok(chosen)
+        Ok((chosen, None))
     }
 
     /// The trial of a GFI or Moore iteration towards `goal`, or towards the configured goal
@@ -1185,7 +1267,22 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         }
         let goal = match goal {
             Some(g) => g,
-            None => self.choose_goal()?,
+            None => {
+                let (g, verify) = self.choose_goal()?;
+                if let Some(action) = verify {
+                    return Ok(Pending {
+                        id: self.iteration + 1,
+                        action,
+                        origin: Origin::Combination,
+                        goal: Some(g),
+                        log_p: None,
+                        candidates: 1,
+                        nearest: None,
+                        checks_lookup: true,
+                    });
+                }
+                g
+            }
         };
         let penalty = self.config.penalty;
         let mut candidates = std::mem::take(&mut self.candidates);
@@ -1294,6 +1391,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             log_p: Some(log_p),
             candidates: count,
             nearest: Some(known),
+            checks_lookup: false,
         })
     }
 

@@ -82,8 +82,8 @@ mod table;
 pub use error::GfiError;
 pub use goal::{GoalChoice, GoalPart, Region};
 pub use learner::{
-    CombinationWeighting, EffortTarget, GfiConfig, Learner, LearnerConfig, Method, MooreConfig,
-    Proposal, RfiConfig, ScreenConfig, StepReport, Units,
+    CombinationWeighting, EffortTarget, GfiConfig, InsideGoals, Learner, LearnerConfig, Method,
+    MooreConfig, Proposal, RfiConfig, ScreenConfig, StepReport, Units,
 };
 pub use local_linear::{LocalLinearConfig, TrustRadii};
 pub use persist::{FORMAT_VERSION, MAGIC, StateHeader, peek_header};

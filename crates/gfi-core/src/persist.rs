@@ -55,6 +55,7 @@ struct PendingRecord {
     log_p: Option<f64>,
     candidates: u64,
     nearest: Option<Option<(u64, f64)>>,
+    checks_lookup: bool,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -68,6 +69,7 @@ struct Snapshot {
     sensitivity: Vec<RunningMedian>,
     entries: Vec<EntryRecord>,
     pending: Option<PendingRecord>,
+    hole: Option<Vec<f64>>,
 }
 
 impl<const N: usize, const M: usize> Learner<N, M> {
@@ -101,7 +103,9 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                 log_p: p.log_p,
                 candidates: p.candidates as u64,
                 nearest: p.nearest.map(|n| n.map(|(j, d)| (j as u64, d))),
+                checks_lookup: p.checks_lookup,
             }),
+            hole: self.hole.map(|g| g.to_vec()),
         };
         let payload =
             postcard::to_allocvec(&snap).map_err(|e| GfiError::Decode { reason: e.to_string() })?;
@@ -203,6 +207,16 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         learner.iteration = snap.iteration;
         if let Some(p) = snap.pending {
             learner.pending = Some(check_pending(p, &learner)?);
+        }
+        if let Some(h) = snap.hole {
+            let bad = |reason: &str| GfiError::Decode { reason: format!("hole: {reason}") };
+            if h.len() != N {
+                return Err(bad("wrong dimension"));
+            }
+            if h.iter().any(|v| !v.is_finite()) {
+                return Err(bad("not finite"));
+            }
+            learner.hole = Some(std::array::from_fn(|k| h[k]));
         }
         learner.rng = snap.rng.restore();
         learner.sensitivity = snap.sensitivity;
@@ -308,6 +322,9 @@ fn check_pending<const N: usize, const M: usize>(
     if p.candidates > limits::MAX_CANDIDATES as u64 {
         return Err(bad("candidate count beyond its limit"));
     }
+    if p.checks_lookup && goal.is_none() {
+        return Err(bad("a lookup check without a goal"));
+    }
     let entries = learner.table.entries();
     let nearest = match p.nearest {
         Some(Some((j, d))) => {
@@ -331,6 +348,7 @@ fn check_pending<const N: usize, const M: usize>(
         log_p: p.log_p,
         candidates: p.candidates as usize,
         nearest,
+        checks_lookup: p.checks_lookup,
     })
 }
 

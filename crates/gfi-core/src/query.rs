@@ -261,15 +261,29 @@ pub struct Bracket<const M: usize> {
     pub action: [f64; M],
     /// Whether a bracket was found (`false`: the best entry's action alone).
     pub bracketed: bool,
+    /// The bracket's spread Σ λ_i ‖u_i − ū‖² (see [`BracketRule::LeastSpread`]), whichever rule
+    /// chose it; 0 without a bracket.
+    pub spread: f64,
 }
 
-/// Operation-mode lookup by bracketing (ours). In 1-d: the best entry for the goal combined
-/// convexly with the lowest-penalty entry whose result lies on the other side of the goal
-/// (weights from the two results, so that the combination's linear prediction is the goal).
-/// In 2-d: the best entry and the pair of others, among the `pool` lowest-penalty entries,
-/// whose results form a triangle containing the goal with the least penalty sum (barycentric
-/// weights). Without a bracket among the pool (the goal outside the table's reach, say), or for
-/// N > 2, the best entry's action. Unlike [`interpolated_action`] it never extrapolates.
+/// How the bracketing lookup picks, among the brackets of the goal that contain the best entry,
+/// the one it blends.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[non_exhaustive]
+pub enum BracketRule {
+    /// The partner (1-d), or pair of partners (2-d), of least penalty (sum).
+    #[default]
+    LeastPenalty,
+    /// The bracket whose actions spread least about their blend, Σ λ_i ‖u_i − ū‖² with u the
+    /// actions in units of the bounds' half-widths and ū = Σ λ_i u_i. On a plant with bounded
+    /// curvature the blend's result misses the linear prediction by at most a constant times
+    /// this spread (for a quadratic result map exactly half its Hessian applied to it), so the
+    /// rule blends like motions and avoids two unlike motions that land close together (ours).
+    LeastSpread,
+}
+
+/// Operation-mode lookup by bracketing (ours), with the least-penalty rule: see
+/// [`bracketed_action_by`].
 pub fn bracketed_action<const N: usize, const M: usize>(
     table: &Table<N, M>,
     goal: &[f64; N],
@@ -277,15 +291,73 @@ pub fn bracketed_action<const N: usize, const M: usize>(
     pool: usize,
     bounds: &crate::plant::ActionBounds,
 ) -> Result<Bracket<M>, GfiError> {
+    bracketed_action_by(table, goal, penalty, pool, bounds, BracketRule::LeastPenalty)
+}
+
+/// Σ λ_i ‖u_i − ū‖² over `members`, u the scaled actions ([`BracketRule::LeastSpread`]).
+fn spread<const N: usize, const M: usize>(
+    table: &Table<N, M>,
+    members: &[usize],
+    lambda: &[f64],
+) -> f64 {
+    let entries = table.entries();
+    let mut mean = [0.0; M];
+    for (l, &i) in lambda.iter().zip(members) {
+        let u = table.scaled(&entries[i].action);
+        for c in 0..M {
+            mean[c] += l * u[c];
+        }
+    }
+    let mut s = 0.0;
+    for (l, &i) in lambda.iter().zip(members) {
+        let u = table.scaled(&entries[i].action);
+        let mut d2 = 0.0;
+        for c in 0..M {
+            let d = u[c] - mean[c];
+            d2 += d * d;
+        }
+        s += l * d2;
+    }
+    s
+}
+
+/// Operation-mode lookup by bracketing (ours). In 1-d: the best entry for the goal combined
+/// convexly with an entry whose result lies on the other side of the goal (weights from the two
+/// results, so that the combination's linear prediction is the goal). In 2-d: the best entry and
+/// a pair of others whose results form a triangle containing the goal (barycentric weights).
+/// The partners come from the `pool` lowest-penalty entries, chosen by `rule`. Without a
+/// bracket among the pool (the goal outside the table's reach, say), or for N > 2, the best
+/// entry's action. Unlike [`interpolated_action`] it never extrapolates.
+pub fn bracketed_action_by<const N: usize, const M: usize>(
+    table: &Table<N, M>,
+    goal: &[f64; N],
+    penalty: &Penalty,
+    pool: usize,
+    bounds: &crate::plant::ActionBounds,
+    rule: BracketRule,
+) -> Result<Bracket<M>, GfiError> {
+    bracket_into(table, goal, penalty, pool, bounds, rule, &mut Vec::new())
+}
+
+/// [`bracketed_action_by`] with the pool's buffer supplied (nothing allocated once it has grown).
+pub(crate) fn bracket_into<const N: usize, const M: usize>(
+    table: &Table<N, M>,
+    goal: &[f64; N],
+    penalty: &Penalty,
+    pool: usize,
+    bounds: &crate::plant::ActionBounds,
+    rule: BracketRule,
+    best: &mut Vec<Scored>,
+) -> Result<Bracket<M>, GfiError> {
     check_goal(goal)?;
     bounds.check_dim(M, "action bounds")?;
     crate::limits::at_most("bracketing pool", pool, crate::limits::MAX_COMBINATION_POOL)?;
-    let mut best = Vec::new();
-    best_entries(table, goal, penalty, pool.max(1), &mut best);
+    best_entries(table, goal, penalty, pool.max(1), best);
+    let best = &best[..];
     let entries = table.entries();
     let first = best.first().ok_or(GfiError::EmptyTable)?;
     let e1 = &entries[first.index];
-    let alone = Bracket { action: e1.action, bracketed: false };
+    let alone = Bracket { action: e1.action, bracketed: false, spread: 0.0 };
     let Some(r1) = e1.result else { return Ok(alone) };
     let combine = |members: &[usize], lambda: &[f64]| {
         let mut a = [0.0; M];
@@ -295,7 +367,7 @@ pub fn bracketed_action<const N: usize, const M: usize>(
             }
         }
         bounds.clip_checked(&mut a);
-        Bracket { action: a, bracketed: true }
+        Bracket { action: a, bracketed: true, spread: spread(table, members, lambda) }
     };
     match N {
         1 => {
@@ -303,15 +375,30 @@ pub fn bracketed_action<const N: usize, const M: usize>(
             if d1 == 0.0 {
                 return Ok(alone);
             }
+            let mut found: Option<(f64, usize, f64)> = None;
             for s in &best[1..] {
                 let Some(r) = entries[s.index].result else { continue };
                 let d = r[0] - goal[0];
                 if d != 0.0 && (d < 0.0) != (d1 < 0.0) {
                     let l = d1 / (d1 - d);
-                    return Ok(combine(&[first.index, s.index], &[1.0 - l, l]));
+                    match rule {
+                        BracketRule::LeastPenalty => {
+                            found = Some((0.0, s.index, l));
+                            break;
+                        }
+                        BracketRule::LeastSpread => {
+                            let key = spread(table, &[first.index, s.index], &[1.0 - l, l]);
+                            if found.is_none_or(|f| key < f.0) {
+                                found = Some((key, s.index, l));
+                            }
+                        }
+                    }
                 }
             }
-            Ok(alone)
+            Ok(match found {
+                Some((_, j, l)) => combine(&[first.index, j], &[1.0 - l, l]),
+                None => alone,
+            })
         }
         2 => {
             let mut found: Option<(f64, [usize; 3], [f64; 3])> = None;
@@ -321,18 +408,23 @@ pub fn bracketed_action<const N: usize, const M: usize>(
                 for sk in &best[j + 1..] {
                     let Some(rk) = entries[sk.index].result else { continue };
                     let sum = sj.penalty + sk.penalty;
-                    if found.as_ref().is_some_and(|f| f.0 <= sum) {
+                    if rule == BracketRule::LeastPenalty
+                        && found.as_ref().is_some_and(|f| f.0 <= sum)
+                    {
                         continue;
                     }
                     let results = [r1, rj, rk];
                     if affine_weights(&results, goal, 0.0, 1.0, &mut lambda).is_some()
                         && lambda.iter().all(|&l| l >= 0.0)
                     {
-                        found = Some((
-                            sum,
-                            [first.index, sj.index, sk.index],
-                            [lambda[0], lambda[1], lambda[2]],
-                        ));
+                        let members = [first.index, sj.index, sk.index];
+                        let key = match rule {
+                            BracketRule::LeastPenalty => sum,
+                            BracketRule::LeastSpread => spread(table, &members, &lambda),
+                        };
+                        if found.as_ref().is_none_or(|f| key < f.0) {
+                            found = Some((key, members, [lambda[0], lambda[1], lambda[2]]));
+                        }
                     }
                 }
             }
@@ -358,12 +450,26 @@ pub struct ExecutedPerformance {
     pub failures: usize,
 }
 
-/// [`ExecutedPerformance`] of `table` over `grid` with bracketing lookup from `pool` entries.
+/// [`ExecutedPerformance`] of `table` over `grid` with bracketing lookup from `pool` entries
+/// ([`BracketRule::LeastPenalty`]).
 pub fn bracketed_performance<const N: usize, const M: usize, P: crate::plant::Plant<N, M>>(
     table: &Table<N, M>,
     grid: &[[f64; N]],
     penalty: &Penalty,
     pool: usize,
+    plant: &mut P,
+) -> Result<ExecutedPerformance, GfiError> {
+    bracketed_performance_by(table, grid, penalty, pool, BracketRule::LeastPenalty, plant)
+}
+
+/// [`ExecutedPerformance`] of `table` over `grid` with bracketing lookup from `pool` entries
+/// by `rule`.
+pub fn bracketed_performance_by<const N: usize, const M: usize, P: crate::plant::Plant<N, M>>(
+    table: &Table<N, M>,
+    grid: &[[f64; N]],
+    penalty: &Penalty,
+    pool: usize,
+    rule: BracketRule,
     plant: &mut P,
 ) -> Result<ExecutedPerformance, GfiError> {
     if grid.is_empty() {
@@ -378,7 +484,7 @@ pub fn bracketed_performance<const N: usize, const M: usize, P: crate::plant::Pl
     let (mut bracketed, mut failures) = (0, 0);
     let mut one = Vec::with_capacity(1);
     for g in grid {
-        let b = bracketed_action(table, g, penalty, pool, &bounds)?;
+        let b = bracketed_action_by(table, g, penalty, pool, &bounds, rule)?;
         let outcome = if b.bracketed { plant.execute(&b.action).ok() } else { None };
         let scored =
             outcome.filter(|o| o.effort.is_finite() && o.result.iter().all(|v| v.is_finite()));

@@ -18,10 +18,11 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
+use gfi_core::query::BracketRule;
 use gfi_core::rng::{GfiRng, stream, uniform};
 use gfi_core::{
-    GfiConfig, GoalChoice, Learner, LearnerConfig, Method, MooreConfig, Origin, Penalty, Plant,
-    Region, RfiConfig, Table, query,
+    GfiConfig, GoalChoice, InsideGoals, Learner, LearnerConfig, Method, MooreConfig, Origin,
+    Penalty, Plant, Region, RfiConfig, Table, query,
 };
 use thrower_flex::{ACTION_DIM, Dissipation, FlexConfig, FlexThrower, STEPS, ShapeFrame};
 
@@ -113,7 +114,8 @@ pub struct PumaConfig {
     /// GFI as the paper describes it ([`GfiConfig::paper`]).
     pub gfi_paper: GfiConfig,
     /// Our GFI for a range not known in advance ([`GfiConfig::open_range`]: the default's
-    /// effort screen asks only to beat the goal's incumbent).
+    /// effort screen asks only to beat the goal's incumbent), with inside goals that check the
+    /// lookup ([`InsideGoals::VerifyLookup`], 32 draws).
     pub gfi_ours: GfiConfig,
     /// A diagnostic GFI configuration run beside the others (default: ours without the
     /// effort dimension of the screen), or none.
@@ -127,6 +129,9 @@ pub struct PumaConfig {
     pub penalty: Penalty,
     /// Lowest-penalty entries the bracketing lookup searches.
     pub lookup_pool: usize,
+    /// How the bracketing lookup picks its partner among them.
+    #[serde(default)]
+    pub lookup_rule: BracketRule,
     /// A goal is hit when the operation-mode throw lands within this distance (mm): the
     /// paper's "2 cm screw".
     pub accuracy: f64,
@@ -148,7 +153,13 @@ impl PumaConfig {
     /// The full run: 20 runs of 100 iterations per learner, 100 000 random commands, a
     /// monotone search of 8000 samples and 8 compass searches, six damping values.
     pub fn full() -> Self {
-        let ours = GfiConfig::open_range();
+        // Ours checks its lookup on inside goals and mends where it misses: on this model the
+        // landing has kinks where the ball's release and recapture change, so a blend of two
+        // stored throws can miss by far more than the 1 cm test allows.
+        let ours = GfiConfig {
+            inside_goals: InsideGoals::VerifyLookup { draws: 32 },
+            ..GfiConfig::open_range()
+        };
         let mut diagnostic = ours.clone();
         diagnostic.screen.effort_dimension = false;
         Self {
@@ -165,11 +176,12 @@ impl PumaConfig {
                 axis: 0,
                 step_fraction: 0.05,
                 min_step: 50.0,
-                frontier_share: 0.5,
+                frontier_share: 0.65,
             },
             region_upper: 10_000.0,
             penalty: Penalty::default(),
             lookup_pool: 32,
+            lookup_rule: BracketRule::LeastSpread,
             accuracy: 10.0,
             grid_step: 10.0,
             min_reversal: 0.1,
@@ -506,7 +518,15 @@ fn operation_mode(
     bounds: &gfi_core::ActionBounds,
     thrower: &mut Thrower,
 ) -> Option<(f64, f64)> {
-    let b = query::bracketed_action(table, &[goal], &cfg.penalty, cfg.lookup_pool, bounds).ok()?;
+    let b = query::bracketed_action_by(
+        table,
+        &[goal],
+        &cfg.penalty,
+        cfg.lookup_pool,
+        bounds,
+        cfg.lookup_rule,
+    )
+    .ok()?;
     thrower.throw(&b.action).ok().map(|r| (r.landing_mm, r.effort))
 }
 
