@@ -32,9 +32,10 @@ pub const MAGIC: [u8; 8] = *b"GFILRNR\0";
 /// The format version this build writes and reads. 2: the screen configuration gained
 /// `action_search`; 3: the penalty's effort weight, the screen's units, GFI's local-linear
 /// source and goal candidates, the frontier goal choice and the `LocalLinear` origin; 4: the
-/// pending proposal (ask/tell), the open-frontier goal choice and the screen's effort target.
+/// pending proposal (ask/tell), the open-frontier goal choice and the screen's effort target;
+/// 5: GFI's inside-goal choice, the lookup check of a pending trial and the learner's hole.
 /// Older files are refused with `UnsupportedVersion`.
-pub const FORMAT_VERSION: u32 = 4;
+pub const FORMAT_VERSION: u32 = 5;
 const HEADER: usize = 8 + 4 + 8;
 
 #[derive(Serialize, Deserialize)]
