@@ -142,7 +142,7 @@ impl CombinationWeighting {
 
 /// How GFI picks a goal inside the explored range ([`GoalPart::Inside`], drawn by
 /// [`GoalChoice::OpenFrontier`]); goals from other parts are unaffected.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[non_exhaustive]
 pub enum InsideGoals {
     /// As every other goal: the hardest of `goal_candidates` draws.
@@ -153,12 +153,17 @@ pub enum InsideGoals {
     /// ([`crate::query::bracketed_action_by`] with [`BracketRule::LeastSpread`] from the
     /// `combination_pool` lowest-penalty entries) spreads most, a goal without a bracket first,
     /// is the trial's goal, and the trial is the bracket's action itself, unscreened (origin
-    /// `Combination`, one candidate). When it lands farther from the goal than the screen's
-    /// tolerance, that goal is the learner's hole: the next inside goal is the hole, searched
-    /// for as any goal. Every check is a counted trial and is stored.
+    /// `Combination`, one candidate). When it lands farther from the goal than `accuracy`,
+    /// that goal is the learner's hole: the next inside goal is the hole, searched for as any
+    /// goal. Every check is a counted trial and is stored.
     VerifyLookup {
         /// Goals drawn (≥ 1).
         draws: usize,
+        /// The largest distance from the goal (result units, Euclidean) at which a check hits:
+        /// the accuracy the table's user asks of the lookup. `None`: the screen's tolerance
+        /// (`ScreenConfig::tol`, in its units).
+        #[serde(default)]
+        accuracy: Option<f64>,
     },
 }
 
@@ -462,7 +467,16 @@ impl LearnerConfig {
                     });
                 }
                 limits::at_most("goal candidates", g.goal_candidates, limits::MAX_CANDIDATES)?;
-                if let InsideGoals::VerifyLookup { draws } = g.inside_goals {
+                if let InsideGoals::VerifyLookup { draws, accuracy } = g.inside_goals {
+                    if let Some(a) = accuracy
+                        && !(a.is_finite() && a > 0.0)
+                    {
+                        return Err(GfiError::InvalidConfig {
+                            name: "lookup check accuracy",
+                            value: a,
+                            reason: "must be finite and > 0",
+                        });
+                    }
                     if draws == 0 {
                         return Err(GfiError::InvalidConfig {
                             name: "inside goal draws",
@@ -958,7 +972,13 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         if p.checks_lookup
             && let Some(g) = p.goal
         {
-            let tol = self.screen().map_or(0.0, |s| self.effective(s, 0.0).tol);
+            let tol = match &self.config.method {
+                Method::Gfi(GfiConfig {
+                    inside_goals: InsideGoals::VerifyLookup { accuracy: Some(a), .. },
+                    ..
+                }) => *a,
+                _ => self.screen().map_or(0.0, |s| self.effective(s, 0.0).tol),
+            };
             let hit = outcome.as_ref().is_some_and(|o| crate::table::dist(&o.result, &g) <= tol);
             self.hole = (!hit).then_some(g);
         }
@@ -1210,7 +1230,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         let (region, goal_choice) = (&self.config.region, &self.config.goal);
         let part = goal_choice.draw_part(&mut self.rng);
         if let (GoalPart::Inside, Method::Gfi(g)) = (part, &self.config.method)
-            && let InsideGoals::VerifyLookup { draws } = g.inside_goals
+            && let InsideGoals::VerifyLookup { draws, .. } = g.inside_goals
         {
             if let Some(h) = self.hole.take() {
                 return Ok((h, None));

@@ -34,8 +34,9 @@ pub const MAGIC: [u8; 8] = *b"GFILRNR\0";
 /// source and goal candidates, the frontier goal choice and the `LocalLinear` origin; 4: the
 /// pending proposal (ask/tell), the open-frontier goal choice and the screen's effort target;
 /// 5: GFI's inside-goal choice, the lookup check of a pending trial and the learner's hole.
+/// 6: the lookup check's accuracy.
 /// Older files are refused with `UnsupportedVersion`.
-pub const FORMAT_VERSION: u32 = 5;
+pub const FORMAT_VERSION: u32 = 6;
 const HEADER: usize = 8 + 4 + 8;
 
 #[derive(Serialize, Deserialize)]

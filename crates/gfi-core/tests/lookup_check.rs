@@ -85,9 +85,13 @@ fn least_spread_blends_the_like_motion() {
 }
 
 fn checking(draws: usize, seed: u64) -> Learner<1, 2> {
+    checking_to(draws, None, seed)
+}
+
+fn checking_to(draws: usize, accuracy: Option<f64>, seed: u64) -> Learner<1, 2> {
     let gfi = GfiConfig {
         screen: ScreenConfig::default(),
-        inside_goals: InsideGoals::VerifyLookup { draws },
+        inside_goals: InsideGoals::VerifyLookup { draws, accuracy },
         ..GfiConfig::open_range()
     };
     let mut cfg = LearnerConfig::new(Method::Gfi(gfi), Region::new(vec![50.0], vec![400.0]), seed);
@@ -106,10 +110,46 @@ fn checking(draws: usize, seed: u64) -> Learner<1, 2> {
 /// searched for as usual; one that lands within it is followed by another check.
 #[test]
 fn a_lookup_check_is_the_bracket_and_a_miss_is_the_next_goal() {
+    let (hits, misses) = checks_against(None, 10.0);
+    assert!(hits > 0 && misses > 0, "{hits} hits, {misses} misses");
+}
+
+/// With an accuracy, a check misses when it lands farther than that from its goal, whatever
+/// the screen's tolerance: a stricter accuracy finds more holes on the same learner.
+#[test]
+fn a_lookup_check_misses_by_its_accuracy() {
+    let (hits, misses) = checks_against(Some(2.0), 2.0);
+    assert!(hits > 0 && misses > 0, "{hits} hits, {misses} misses");
+    let (_, screened) = checks_against(None, 10.0);
+    let (_, loose) = checks_against(Some(1e6), 1e6);
+    assert_eq!(loose, 0);
+    assert!(misses > screened, "{misses} misses at 2, {screened} at the screen's 10");
+}
+
+#[test]
+fn a_lookup_check_accuracy_must_be_positive_and_finite() {
+    for a in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        let inside_goals = InsideGoals::VerifyLookup { draws: 4, accuracy: Some(a) };
+        let gfi = GfiConfig { inside_goals, ..GfiConfig::default() };
+        let cfg = LearnerConfig::new(Method::Gfi(gfi), Region::new(vec![0.0], vec![1.0]), 0);
+        let err = Learner::<1, 2>::new(cfg, TwoWays { bend: 0.0 }.bounds()).unwrap_err();
+        match err {
+            GfiError::InvalidConfig { name: "lookup check accuracy", value, .. } => {
+                assert!(value == a || (a.is_nan() && value.is_nan()), "{value} for {a}");
+            }
+            other => panic!("{other:?} for {a}"),
+        }
+    }
+}
+
+/// Runs checking learners (`accuracy`) on the bent plant, asserting that every check is the
+/// least-spread bracket's action and that a check landing farther than `threshold` from its
+/// goal is followed by a search for that goal; the checks that hit and that missed.
+fn checks_against(accuracy: Option<f64>, threshold: f64) -> (usize, usize) {
     let mut plant = TwoWays { bend: 1.0 };
     let (mut hits, mut misses) = (0, 0);
     for seed in 0..4 {
-        let mut l = checking(4, seed);
+        let mut l = checking_to(4, accuracy, seed);
         l.seed(&mut plant, &[[0.5, 0.0], [0.0, 0.6], [1.0, 0.2], [0.3, 0.9], [1.5, 0.0]]).unwrap();
         let mut missed: Option<f64> = None;
         for _ in 0..40 {
@@ -134,7 +174,7 @@ fn a_lookup_check_is_the_bracket_and_a_miss_is_the_next_goal() {
             let o = plant.execute(&p.action);
             let landed = o.as_ref().unwrap().result[0];
             if p.candidates == 1 {
-                if (landed - goal).abs() > 10.0 {
+                if (landed - goal).abs() > threshold {
                     misses += 1;
                     missed = Some(goal);
                 } else {
@@ -144,7 +184,7 @@ fn a_lookup_check_is_the_bracket_and_a_miss_is_the_next_goal() {
             l.record(p.id, o).unwrap();
         }
     }
-    assert!(hits > 0 && misses > 0, "{hits} hits, {misses} misses");
+    (hits, misses)
 }
 
 /// A learner saved with a hole, or with a check pending, goes on as the one never saved.
@@ -175,8 +215,10 @@ fn holes_and_pending_checks_survive_a_save() {
 
 #[test]
 fn no_draws_is_a_config_error() {
-    let gfi =
-        GfiConfig { inside_goals: InsideGoals::VerifyLookup { draws: 0 }, ..GfiConfig::default() };
+    let gfi = GfiConfig {
+        inside_goals: InsideGoals::VerifyLookup { draws: 0, accuracy: None },
+        ..GfiConfig::default()
+    };
     let cfg = LearnerConfig::new(Method::Gfi(gfi), Region::new(vec![0.0], vec![1.0]), 0);
     let err = Learner::<1, 2>::new(cfg, TwoWays { bend: 0.0 }.bounds()).unwrap_err();
     assert!(matches!(err, GfiError::InvalidConfig { name: "inside goal draws", .. }), "{err:?}");

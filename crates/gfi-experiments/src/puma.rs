@@ -115,7 +115,8 @@ pub struct PumaConfig {
     pub gfi_paper: GfiConfig,
     /// Our GFI for a range not known in advance ([`GfiConfig::open_range`]: the default's
     /// effort screen asks only to beat the goal's incumbent), with inside goals that check the
-    /// lookup ([`InsideGoals::VerifyLookup`], 32 draws).
+    /// lookup ([`InsideGoals::VerifyLookup`], 32 draws, a miss beyond the experiment's
+    /// `accuracy`).
     pub gfi_ours: GfiConfig,
     /// A diagnostic GFI configuration run beside the others (default: ours without the
     /// effort dimension of the screen), or none.
@@ -155,9 +156,11 @@ impl PumaConfig {
     pub fn full() -> Self {
         // Ours checks its lookup on inside goals and mends where it misses: on this model the
         // landing has kinks where the ball's release and recapture change, so a blend of two
-        // stored throws can miss by far more than the 1 cm test allows.
+        // stored throws can miss by far more than the 1 cm test allows. A check misses when it
+        // misses by more than that accuracy.
+        let accuracy = 10.0;
         let ours = GfiConfig {
-            inside_goals: InsideGoals::VerifyLookup { draws: 32 },
+            inside_goals: InsideGoals::VerifyLookup { draws: 32, accuracy: Some(accuracy) },
             ..GfiConfig::open_range()
         };
         let mut diagnostic = ours.clone();
@@ -182,7 +185,7 @@ impl PumaConfig {
             penalty: Penalty::default(),
             lookup_pool: 32,
             lookup_rule: BracketRule::LeastSpread,
-            accuracy: 10.0,
+            accuracy,
             grid_step: 10.0,
             min_reversal: 0.1,
             monotone: MonotoneSearch {
@@ -648,7 +651,7 @@ pub struct Summary {
     pub failures: usize,
 }
 
-/// The whips among a learner's stored throws longer than a threshold.
+/// The whips, and the reversals, among a learner's stored throws longer than a threshold.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Beyond {
     /// The threshold (mm).
@@ -661,12 +664,18 @@ pub struct Beyond {
     pub runs_with_throw: usize,
     /// Runs with at least one such whip.
     pub runs_with_whip: usize,
+    /// Reversals among them: whips and wind-ups, the throws with a backward motion that a
+    /// forward one follows (with or without the whip's forward start).
+    pub reversals: usize,
+    /// Runs with at least one such reversal.
+    pub runs_with_reversal: usize,
 }
 
 impl Beyond {
     fn of(runs: &[LearnerRun], threshold: f64) -> Self {
         let long = |e: &&TableEntry| e.landing.is_some_and(|d| d > threshold);
         let whip = |e: &&TableEntry| e.strategy == Strategy::Whip;
+        let reversal = |e: &&TableEntry| matches!(e.strategy, Strategy::Whip | Strategy::WindUp);
         Self {
             threshold,
             throws: runs.iter().map(|r| r.entries.iter().filter(long).count()).sum(),
@@ -675,6 +684,14 @@ impl Beyond {
             runs_with_whip: runs
                 .iter()
                 .filter(|r| r.entries.iter().any(|e| long(&e) && whip(&e)))
+                .count(),
+            reversals: runs
+                .iter()
+                .map(|r| r.entries.iter().filter(long).filter(reversal).count())
+                .sum(),
+            runs_with_reversal: runs
+                .iter()
+                .filter(|r| r.entries.iter().any(|e| long(&e) && reversal(&e)))
                 .count(),
         }
     }
@@ -1326,4 +1343,54 @@ pub fn run_with_progress(
             gfi_paper,
         },
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run_of(entries: &[(Option<f64>, Strategy)]) -> LearnerRun {
+        LearnerRun {
+            stream: 0,
+            curve: Vec::new(),
+            range: RangeScan { end: None, goals: 0, mean_effort: None },
+            hit_share: 0.0,
+            longest: Throw {
+                landing: 0.0,
+                action: Vec::new(),
+                strategy: Strategy::Monotone,
+                effort: 0.0,
+            },
+            longest_entry: (0, Origin::Seed),
+            entries: entries
+                .iter()
+                .map(|&(landing, strategy)| TableEntry {
+                    iteration: 1,
+                    origin: Origin::LocalModification,
+                    landing,
+                    effort: landing.map(|_| 1.0),
+                    strategy,
+                })
+                .collect(),
+        }
+    }
+
+    /// Counted by hand: throws strictly beyond the threshold, whips among them, and reversals
+    /// (whips and wind-ups); a failed throw and a throw at the threshold are not beyond it.
+    #[test]
+    fn beyond_counts_whips_and_reversals_past_the_threshold() {
+        use Strategy::{Monotone, Other, Whip, WindUp};
+        let runs = [
+            run_of(&[(Some(90.0), Whip), (Some(120.0), WindUp), (Some(130.0), Monotone)]),
+            run_of(&[(Some(101.0), Whip), (Some(150.0), Whip), (None, Whip)]),
+            run_of(&[(Some(100.0), Whip), (Some(110.0), Other)]),
+            run_of(&[(Some(50.0), WindUp)]),
+        ];
+        let b = Beyond::of(&runs, 100.0);
+        assert_eq!(
+            (b.throws, b.whips, b.reversals, b.runs_with_throw, b.runs_with_whip),
+            (5, 2, 3, 3, 1)
+        );
+        assert_eq!(b.runs_with_reversal, 2);
+    }
 }

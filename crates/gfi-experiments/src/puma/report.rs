@@ -137,7 +137,7 @@ pub fn markdown(p: &Puma, revision: &str, wall_seconds: f64) -> String {
         let most = 2 * x.beyond_monotone.runs_with_whip > r.runs.len();
         let _ = writeln!(
             s,
-            "- {}: learned range {:.0} mm against the best monotone throw {mono:.0} mm: {}; {} Moore's {:.0} mm ({}); a whip among the throws longer than the best monotone one in {} of {} runs: {}.",
+            "- {}: learned range {:.0} mm against the best monotone throw {mono:.0} mm: {}; {} Moore's {:.0} mm ({}); a whip among the throws longer than the best monotone one in {} of {} runs: {}; a reversal (whip or wind-up) among them in {} of {} runs ({} of {} such throws).",
             l.label(),
             x.range.mean,
             if beyond { "**beyond**" } else { "**not beyond**" },
@@ -151,6 +151,10 @@ pub fn markdown(p: &Puma, revision: &str, wall_seconds: f64) -> String {
             x.beyond_monotone.runs_with_whip,
             r.runs.len(),
             if most { "**most runs**" } else { "**not most runs**" },
+            x.beyond_monotone.runs_with_reversal,
+            r.runs.len(),
+            x.beyond_monotone.reversals,
+            x.beyond_monotone.throws,
         );
     }
 
