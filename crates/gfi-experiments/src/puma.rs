@@ -144,6 +144,10 @@ pub struct PumaConfig {
     pub monotone: MonotoneSearch,
     /// Random commands over the whole action box for the model's ceiling.
     pub random_search: usize,
+    /// Compass searches over the whole action box from the longest random commands (with the
+    /// monotone search's steps and budget); 0: the random search alone.
+    #[serde(default)]
+    pub ceiling_starts: usize,
     /// Damping ratios ζ₁ of the max-throw study (the model's default is 0.02).
     pub damping: Vec<f64>,
     /// GFI iterations of the timing run (the paper's 2000 simulated trials).
@@ -179,7 +183,7 @@ impl PumaConfig {
                 axis: 0,
                 step_fraction: 0.05,
                 min_step: 50.0,
-                frontier_share: 0.65,
+                frontier_share: 0.75,
             },
             region_upper: 10_000.0,
             penalty: Penalty::default(),
@@ -196,6 +200,7 @@ impl PumaConfig {
                 max_throws: 4000,
             },
             random_search: 100_000,
+            ceiling_starts: 8,
             damping: vec![0.0, 0.005, 0.01, 0.02, 0.05, 0.1],
             timing_trials: 2000,
         }
@@ -214,6 +219,7 @@ impl PumaConfig {
                 ..Self::full().monotone
             },
             random_search: 2000,
+            ceiling_starts: 2,
             damping: vec![0.0, 0.02],
             timing_trials: 200,
             ..Self::full()
@@ -284,6 +290,9 @@ impl PumaConfig {
         }
         if self.random_search == 0 || self.random_search > 1 << 24 {
             return bad("random_search", self.random_search as f64);
+        }
+        if self.ceiling_starts > self.random_search {
+            return bad("ceiling_starts", self.ceiling_starts as f64);
         }
         if self.damping.is_empty() || self.damping.len() > 64 {
             return bad("damping", self.damping.len() as f64);
@@ -926,24 +935,35 @@ fn longest_of(candidates: impl IntoIterator<Item = (f64, Command)>) -> Option<(f
 }
 
 /// A chunk of the random search: `count` commands uniform over the action box from the
-/// chunk's own stream; the longest landing and the number landed.
+/// chunk's own stream; the chunk's landed throws, longest first, at most `keep` (≥ 1) of them,
+/// and the number landed.
 fn random_chunk(
     cfg: &PumaConfig,
     chunk: usize,
     count: usize,
+    keep: usize,
     proto: &Thrower,
-) -> (Option<(f64, Command)>, usize) {
+) -> (Vec<(f64, Command)>, usize) {
     let mut t = proto.clone();
     let v = t.config().velocity_limits;
     let mut rng = stream(cfg.master_seed, "puma random search", chunk as u64);
-    let mut landed = 0;
-    let best = longest_of((0..count).filter_map(|_| {
-        let a: Command = std::array::from_fn(|i| uniform(&mut rng, -v[i / STEPS], v[i / STEPS]));
-        let d = t.throw(&a).ok()?.landing_mm;
-        landed += 1;
-        Some((d, a))
-    }));
-    (best, landed)
+    let mut landed: Vec<(f64, Command)> = (0..count)
+        .filter_map(|_| {
+            let a: Command =
+                std::array::from_fn(|i| uniform(&mut rng, -v[i / STEPS], v[i / STEPS]));
+            Some((t.throw(&a).ok()?.landing_mm, a))
+        })
+        .collect();
+    let count = landed.len();
+    // Longest first; equal landings keep their order (a stable sort).
+    landed.sort_by(|x, y| y.0.total_cmp(&x.0));
+    landed.truncate(keep.max(1));
+    (landed, count)
+}
+
+/// Whether every setpoint of `a` is within the velocity limits `v` (the action box).
+fn in_box(a: &Command, v: [f64; 2]) -> bool {
+    a.iter().enumerate().all(|(i, x)| x.abs() <= v[i / STEPS])
 }
 
 /// A random monotone command: each joint's setpoints uniform on [0, v_max], sorted.
@@ -992,13 +1012,15 @@ fn monotone_chunk(
     (landed, thrown, count)
 }
 
-/// A compass search from `start` that keeps every command monotone: moves of one setpoint by
-/// ±h·v_max, and of a setpoint with all the later ones of its joint (which keeps the order),
-/// in a fixed order; the first move that throws farther is taken; when none does, h halves,
-/// down to `final_step`. Stops after `max_throws` throws.
+/// A compass search from `start` that keeps every command `admissible` (for the velocity
+/// limits): moves of one setpoint by ±h·v_max, and of a setpoint with all the later ones of its
+/// joint (which keeps a monotone command's order), in a fixed order; the first move that throws
+/// farther is taken; when none does, h halves, down to `final_step`. Stops after `max_throws`
+/// throws. Steps and budget are the monotone search's.
 fn compass_search(
     cfg: &PumaConfig,
     start: (f64, Command),
+    admissible: fn(&Command, [f64; 2]) -> bool,
     proto: &Thrower,
 ) -> (f64, Command, usize) {
     let mut t = proto.clone();
@@ -1018,7 +1040,7 @@ fn compass_search(
                         for x in &mut b[j * STEPS + k..j * STEPS + end] {
                             *x += sign * h * v[j];
                         }
-                        if !strategy::is_strictly_monotone(&b, v) {
+                        if !admissible(&b, v) {
                             continue;
                         }
                         throws += 1;
@@ -1146,7 +1168,7 @@ pub fn job_count(cfg: &PumaConfig) -> u64 {
     let random = cfg.random_search.div_ceil(CHUNK);
     let monotone = cfg.monotone.samples.div_ceil(CHUNK);
     let study = (cfg.teacher_targets.len() + 1) * cfg.damping.len();
-    (learners + random + monotone + cfg.monotone.starts + study + 1) as u64
+    (learners + random + monotone + cfg.monotone.starts + cfg.ceiling_starts + study + 1) as u64
 }
 
 /// Runs the experiment.
@@ -1192,7 +1214,7 @@ pub fn run_with_progress(
     };
     let random = par_map(
         &chunks(cfg.random_search),
-        |_, &(c, n)| Ok(random_chunk(cfg, c, n, &proto)),
+        |_, &(c, n)| Ok(random_chunk(cfg, c, n, cfg.ceiling_starts, &proto)),
         progress,
     )?;
     let keep = cfg.monotone.starts;
@@ -1206,7 +1228,20 @@ pub fn run_with_progress(
     let mut pool: Vec<(f64, Command)> = samples.into_iter().flat_map(|s| s.0).collect();
     pool.sort_by(|x, y| y.0.total_cmp(&x.0));
     pool.truncate(keep);
-    let searched = par_map(&pool, |_, s| Ok(compass_search(cfg, *s, &proto)), progress)?;
+    let searched = par_map(
+        &pool,
+        |_, s| Ok(compass_search(cfg, *s, strategy::is_strictly_monotone, &proto)),
+        progress,
+    )?;
+    let random_landed: usize = random.iter().map(|r| r.1).sum();
+    let mut best_random: Vec<(f64, Command)> = random.into_iter().flat_map(|r| r.0).collect();
+    best_random.sort_by(|x, y| y.0.total_cmp(&x.0));
+    best_random.truncate(cfg.ceiling_starts.max(1));
+    let refined: Vec<(f64, Command, usize)> = if cfg.ceiling_starts == 0 {
+        best_random.iter().map(|&(d, a)| (d, a, 0)).collect()
+    } else {
+        par_map(&best_random, |_, s| Ok(compass_search(cfg, *s, in_box, &proto)), progress)?
+    };
     let references_wall = start.elapsed().as_secs_f64();
     let (mono_d, mono_a) = longest_of(searched.iter().map(|(d, a, _)| (*d, *a)))
         .ok_or(ExperimentError::InvalidConfig { name: "monotone: nothing landed", value: 0.0 })?;
@@ -1215,13 +1250,13 @@ pub fn run_with_progress(
         thrown: monotone_thrown + searched.iter().map(|s| s.2).sum::<usize>(),
         landed: monotone_landed,
     };
-    let (rand_d, rand_a) = longest_of(random.iter().filter_map(|(b, _)| *b)).ok_or(
+    let (rand_d, rand_a) = longest_of(refined.iter().map(|(d, a, _)| (*d, *a))).ok_or(
         ExperimentError::InvalidConfig { name: "random search: nothing landed", value: 0.0 },
     )?;
     let random_ceiling = Reference {
         best: throw_of(&mut proto, rand_d, rand_a, cfg.min_reversal),
-        thrown: cfg.random_search,
-        landed: random.iter().map(|(_, n)| n).sum(),
+        thrown: cfg.random_search + refined.iter().map(|s| s.2).sum::<usize>(),
+        landed: random_landed,
     };
 
     // Per learner.

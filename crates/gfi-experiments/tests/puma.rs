@@ -65,6 +65,10 @@ fn one_thread_and_two_threads_give_identical_bits_and_complete_outputs() {
     assert!(a.best_monotone.best.landing > 1640.0);
     assert_eq!(a.best_monotone.best.strategy, Strategy::Monotone);
     assert!(a.random_ceiling.landed > 0 && a.random_ceiling.landed <= 60);
+    // The ceiling is refined by compass searches that stay in the action box.
+    assert!(a.random_ceiling.thrown > 60, "{}", a.random_ceiling.thrown);
+    let v = a.velocity_limits;
+    assert!(a.random_ceiling.best.action.iter().enumerate().all(|(i, x)| x.abs() <= v[i / 6]));
     // The study: the teachers and the longest learned throw, natural release reproduced at the
     // model's own damping.
     assert_eq!(a.max_throw.len(), 4);
@@ -204,6 +208,7 @@ fn bad_settings_are_refused_before_anything_runs() {
         |c| c.accuracy = 0.0,
         |c| c.min_reversal = 1.5,
         |c| c.monotone.starts = 0,
+        |c| c.ceiling_starts = c.random_search + 1,
         |c| c.monotone.final_step = 2.0,
         |c| c.damping = vec![1.0],
         |c| c.horizon = -1.0,

@@ -100,7 +100,7 @@ fn velocity_profiles(p: &Puma) -> Option<Chart> {
 }
 
 /// The learned range against iterations: the mean of each learner's runs with the band of
-/// their middle half; the best monotone throw and the random search's longest as lines.
+/// their middle half; the best monotone throw and the ceiling (the random search refined) as lines.
 fn learned_range(p: &Puma) -> Chart {
     let (mut bands, mut series) = (Vec::new(), Vec::new());
     let mut x_end = 1.0f64;
@@ -122,7 +122,7 @@ fn learned_range(p: &Puma) -> Chart {
     }
     for (name, d, c) in [
         ("best monotone", p.best_monotone.best.landing, 6),
-        ("random search", p.random_ceiling.best.landing, 7),
+        ("ceiling (random search, refined)", p.random_ceiling.best.landing, 7),
     ] {
         series.push(Series {
             name: format!("{name}: {d:.0} mm"),

@@ -119,11 +119,15 @@ pub fn markdown(p: &Puma, revision: &str, wall_seconds: f64) -> String {
     let _ = writeln!(
         s,
         "\nReferences on the same model and limits: the best monotone throw (both joints' setpoints \
-         non-negative and non-decreasing) **{mono:.0} mm** ({} commands thrown); the longest of {} random \
-         commands over the whole action box **{ceiling:.0} mm** ({} landed), a {}.\n",
+         non-negative and non-decreasing) **{mono:.0} mm** ({} commands thrown); the model's ceiling, \
+         the longest of {} random commands over the whole action box ({} landed) refined by {} compass \
+         searches inside the box from the longest of them, **{ceiling:.0} mm** ({} commands thrown in \
+         all), a {}.\n",
         p.best_monotone.thrown,
-        p.random_ceiling.thrown,
+        p.config.random_search,
         p.random_ceiling.landed,
+        p.config.ceiling_starts,
+        p.random_ceiling.thrown,
         p.random_ceiling.best.strategy.label(),
     );
 
@@ -241,9 +245,10 @@ pub fn markdown(p: &Puma, revision: &str, wall_seconds: f64) -> String {
         );
     }
     let _ = writeln!(s, "\n## References\n");
-    for (name, r) in
-        [("best monotone", &p.best_monotone), ("random search's longest", &p.random_ceiling)]
-    {
+    for (name, r) in [
+        ("best monotone", &p.best_monotone),
+        ("the ceiling (random search, refined)", &p.random_ceiling),
+    ] {
         let _ = writeln!(
             s,
             "- {name}: {:.0} mm, effort {:.1}, {}: {}",
@@ -334,8 +339,11 @@ pub fn markdown(p: &Puma, revision: &str, wall_seconds: f64) -> String {
                 ),
                 None => ("failed".into(), "–".into(), "–".into()),
             };
-            let ratio =
-                pt.natural.map_or("–".into(), |n| format!("{:.2}", pt.best_landing / n.landing));
+            // A natural release that lands behind the robot (≤ 0) has no meaningful ratio.
+            let ratio = pt
+                .natural
+                .filter(|n| n.landing > 0.0)
+                .map_or("–".into(), |n| format!("{:.2}", pt.best_landing / n.landing));
             let _ = writeln!(
                 s,
                 "| {} | {} | {nl} | {nt} | {nr} | {:.2} | {:.0} | {ratio} |",
