@@ -115,7 +115,7 @@ fn a_lookup_check_is_the_bracket_and_a_miss_is_the_next_goal() {
 }
 
 /// With an accuracy, a check misses when it lands farther than that from its goal, whatever
-/// the screen's tolerance: a stricter accuracy finds more holes on the same learner.
+/// the screen's tolerance: a stricter accuracy finds more holes from the same seeds.
 #[test]
 fn a_lookup_check_misses_by_its_accuracy() {
     let (hits, misses) = checks_against(Some(2.0), 2.0);
@@ -187,11 +187,18 @@ fn checks_against(accuracy: Option<f64>, threshold: f64) -> (usize, usize) {
     (hits, misses)
 }
 
-/// A learner saved with a hole, or with a check pending, goes on as the one never saved.
+/// A learner saved with a hole, or with a check pending, goes on as the one never saved, with
+/// the screen's tolerance or its own accuracy.
 #[test]
 fn holes_and_pending_checks_survive_a_save() {
+    for accuracy in [None, Some(2.0)] {
+        survives_a_save(accuracy);
+    }
+}
+
+fn survives_a_save(accuracy: Option<f64>) {
     let mut plant = TwoWays { bend: 1.0 };
-    let mut a = checking(4, 3);
+    let mut a = checking_to(4, accuracy, 3);
     a.seed(&mut plant, &[[0.5, 0.0], [0.0, 0.6], [1.0, 0.2], [0.3, 0.9], [1.5, 0.0]]).unwrap();
     let mut saved_with = (0, 0);
     for _ in 0..30 {

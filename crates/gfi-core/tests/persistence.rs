@@ -83,6 +83,13 @@ fn damaged_bytes_are_rejected_with_typed_errors() {
         Learner::<1, 12>::from_bytes(&future).unwrap_err(),
         GfiError::UnsupportedVersion { found: FORMAT_VERSION + 1, supported: FORMAT_VERSION }
     );
+    // The previous version (its payload lacks this version's fields) is refused, not misread.
+    let mut past = good.clone();
+    past[8..12].copy_from_slice(&(FORMAT_VERSION - 1).to_le_bytes());
+    assert_eq!(
+        Learner::<1, 12>::from_bytes(&past).unwrap_err(),
+        GfiError::UnsupportedVersion { found: FORMAT_VERSION - 1, supported: FORMAT_VERSION }
+    );
     // Foreign bytes.
     assert_eq!(
         Learner::<1, 12>::from_bytes(b"not a learner at all").unwrap_err(),

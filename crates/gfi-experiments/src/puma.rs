@@ -115,8 +115,8 @@ pub struct PumaConfig {
     pub gfi_paper: GfiConfig,
     /// Our GFI for a range not known in advance ([`GfiConfig::open_range`]: the default's
     /// effort screen asks only to beat the goal's incumbent), with inside goals that check the
-    /// lookup ([`InsideGoals::VerifyLookup`], 32 draws, a miss beyond the experiment's
-    /// `accuracy`).
+    /// lookup ([`InsideGoals::VerifyLookup`], 32 draws, a miss beyond 10 mm, the full run's
+    /// `accuracy`; a config file that changes `accuracy` should change this one too).
     pub gfi_ours: GfiConfig,
     /// A diagnostic GFI configuration run beside the others (default: ours without the
     /// effort dimension of the screen), or none.
@@ -675,8 +675,10 @@ pub struct Beyond {
     pub runs_with_whip: usize,
     /// Reversals among them: whips and wind-ups, the throws with a backward motion that a
     /// forward one follows (with or without the whip's forward start).
+    #[serde(default)]
     pub reversals: usize,
     /// Runs with at least one such reversal.
+    #[serde(default)]
     pub runs_with_reversal: usize,
 }
 
@@ -706,15 +708,21 @@ impl Beyond {
     }
 }
 
-/// A reference throw of a search.
+/// A reference throw of a search: samples, then compass searches from the longest of them.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Reference {
     /// The longest throw found.
     pub best: Throw,
-    /// Commands thrown.
+    /// Commands thrown, samples and compass searches.
     pub thrown: usize,
-    /// Of which landed.
+    /// Samples that landed.
     pub landed: usize,
+    /// The longest sample's landing (mm), before the compass searches.
+    #[serde(default)]
+    pub longest_sample: f64,
+    /// Compass searches run.
+    #[serde(default)]
+    pub searches: usize,
 }
 
 /// The natural throw at one damping.
@@ -810,7 +818,8 @@ pub struct Puma {
     pub ramp_family: Vec<(f64, Option<f64>)>,
     /// The best monotone throw.
     pub best_monotone: Reference,
-    /// The longest throw of the random search over the whole action box.
+    /// The model's ceiling: the longest throw of the random search over the whole action box,
+    /// refined by compass searches inside the box (`ceiling_starts`).
     pub random_ceiling: Reference,
     /// Per learner, in stream order.
     pub learners: Vec<LearnerResult>,
@@ -1249,6 +1258,8 @@ pub fn run_with_progress(
         best: throw_of(&mut proto, mono_d, mono_a, cfg.min_reversal),
         thrown: monotone_thrown + searched.iter().map(|s| s.2).sum::<usize>(),
         landed: monotone_landed,
+        longest_sample: pool.first().map_or(f64::NAN, |s| s.0),
+        searches: searched.len(),
     };
     let (rand_d, rand_a) = longest_of(refined.iter().map(|(d, a, _)| (*d, *a))).ok_or(
         ExperimentError::InvalidConfig { name: "random search: nothing landed", value: 0.0 },
@@ -1257,6 +1268,8 @@ pub fn run_with_progress(
         best: throw_of(&mut proto, rand_d, rand_a, cfg.min_reversal),
         thrown: cfg.random_search + refined.iter().map(|s| s.2).sum::<usize>(),
         landed: random_landed,
+        longest_sample: best_random.first().map_or(f64::NAN, |s| s.0),
+        searches: if cfg.ceiling_starts == 0 { 0 } else { refined.len() },
     };
 
     // Per learner.

@@ -65,10 +65,18 @@ fn one_thread_and_two_threads_give_identical_bits_and_complete_outputs() {
     assert!(a.best_monotone.best.landing > 1640.0);
     assert_eq!(a.best_monotone.best.strategy, Strategy::Monotone);
     assert!(a.random_ceiling.landed > 0 && a.random_ceiling.landed <= 60);
-    // The ceiling is refined by compass searches that stay in the action box.
-    assert!(a.random_ceiling.thrown > 60, "{}", a.random_ceiling.thrown);
+    // The ceiling is refined by compass searches that stay in the action box, from the random
+    // search's longest throws: without them (`ceiling_starts` 0) the same stream gives the
+    // longest sample itself, which the searches can only improve on.
     let v = a.velocity_limits;
     assert!(a.random_ceiling.best.action.iter().enumerate().all(|(i, x)| x.abs() <= v[i / 6]));
+    assert_eq!(a.random_ceiling.searches, cfg.ceiling_starts);
+    assert!(a.random_ceiling.thrown > 60, "{}", a.random_ceiling.thrown);
+    let plain = in_pool(2, &PumaConfig { ceiling_starts: 0, ..cfg.clone() });
+    assert_eq!((plain.random_ceiling.thrown, plain.random_ceiling.searches), (60, 0));
+    assert_eq!(plain.random_ceiling.best.landing, a.random_ceiling.longest_sample);
+    assert_eq!(plain.random_ceiling.landed, a.random_ceiling.landed);
+    assert!(a.random_ceiling.best.landing >= a.random_ceiling.longest_sample);
     // The study: the teachers and the longest learned throw, natural release reproduced at the
     // model's own damping.
     assert_eq!(a.max_throw.len(), 4);

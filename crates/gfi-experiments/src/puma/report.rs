@@ -120,13 +120,14 @@ pub fn markdown(p: &Puma, revision: &str, wall_seconds: f64) -> String {
         s,
         "\nReferences on the same model and limits: the best monotone throw (both joints' setpoints \
          non-negative and non-decreasing) **{mono:.0} mm** ({} commands thrown); the model's ceiling, \
-         the longest of {} random commands over the whole action box ({} landed) refined by {} compass \
-         searches inside the box from the longest of them, **{ceiling:.0} mm** ({} commands thrown in \
-         all), a {}.\n",
+         the longest of {} random commands over the whole action box ({:.0} mm; {} landed) refined by {} \
+         compass searches inside the box from the longest of them, **{ceiling:.0} mm** ({} commands \
+         thrown in all), a {}.\n",
         p.best_monotone.thrown,
         p.config.random_search,
+        p.random_ceiling.longest_sample,
         p.random_ceiling.landed,
-        p.config.ceiling_starts,
+        p.random_ceiling.searches,
         p.random_ceiling.thrown,
         p.random_ceiling.best.strategy.label(),
     );
