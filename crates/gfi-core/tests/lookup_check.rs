@@ -84,10 +84,6 @@ fn least_spread_blends_the_like_motion() {
     assert!(!beyond.bracketed && beyond.spread == 0.0);
 }
 
-fn checking(draws: usize, seed: u64) -> Learner<1, 2> {
-    checking_to(draws, None, seed)
-}
-
 fn checking_to(draws: usize, accuracy: Option<f64>, seed: u64) -> Learner<1, 2> {
     let gfi = GfiConfig {
         screen: ScreenConfig::default(),
