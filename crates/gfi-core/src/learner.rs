@@ -140,6 +140,22 @@ impl CombinationWeighting {
     }
 }
 
+/// `InvalidConfig` unless the count `n` is at least 1.
+fn at_least_one(name: &'static str, n: usize) -> Result<(), GfiError> {
+    if n == 0 {
+        return Err(GfiError::InvalidConfig { name, value: 0.0, reason: "must be >= 1" });
+    }
+    Ok(())
+}
+
+/// `InvalidConfig` unless `v` is finite and positive.
+fn finite_positive(name: &'static str, v: f64) -> Result<(), GfiError> {
+    if !(v.is_finite() && v > 0.0) {
+        return Err(GfiError::InvalidConfig { name, value: v, reason: "must be finite and > 0" });
+    }
+    Ok(())
+}
+
 /// How GFI picks a goal inside the explored range ([`GoalPart::Inside`], drawn by
 /// [`GoalChoice::OpenFrontier`]); goals from other parts are unaffected.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -354,29 +370,11 @@ impl LearnerConfig {
     /// finiteness, and every count against its bound in [`crate::limits`] (sums of counts are
     /// formed without wrapping).
     pub fn validate(&self, n: usize, m: usize) -> Result<(), GfiError> {
-        if n == 0 {
-            return Err(GfiError::InvalidConfig {
-                name: "task dimension",
-                value: 0.0,
-                reason: "must be >= 1",
-            });
-        }
-        if m == 0 {
-            return Err(GfiError::InvalidConfig {
-                name: "action dimension",
-                value: 0.0,
-                reason: "must be >= 1",
-            });
-        }
+        at_least_one("task dimension", n)?;
+        at_least_one("action dimension", m)?;
         self.region.validate(n)?;
         self.goal.validate(n)?;
-        if self.goodness_k == 0 {
-            return Err(GfiError::InvalidConfig {
-                name: "goodness_k",
-                value: 0.0,
-                reason: "must be >= 1",
-            });
-        }
+        at_least_one("goodness_k", self.goodness_k)?;
         limits::at_most("goodness_k", self.goodness_k, limits::MAX_GOODNESS_K)?;
         let w = self.penalty.error_weight;
         if !(w.is_finite() && w >= 0.0) {
@@ -387,13 +385,7 @@ impl LearnerConfig {
             });
         }
         let w = self.penalty.effort_weight;
-        if !(w.is_finite() && w > 0.0) {
-            return Err(GfiError::InvalidConfig {
-                name: "effort_weight",
-                value: w,
-                reason: "must be finite and > 0",
-            });
-        }
+        finite_positive("effort_weight", w)?;
         let screen_ok = |s: &ScreenConfig| -> Result<(), GfiError> {
             for (name, v) in [
                 ("tol", s.tol),
@@ -402,13 +394,7 @@ impl LearnerConfig {
                 ("effort_sigma0", s.effort_sigma0),
                 ("sensitivity_floor", s.sensitivity_floor),
             ] {
-                if !(v.is_finite() && v > 0.0) {
-                    return Err(GfiError::InvalidConfig {
-                        name,
-                        value: v,
-                        reason: "must be finite and > 0",
-                    });
-                }
+                finite_positive(name, v)?;
             }
             if !(s.spread_scale.is_finite() && s.spread_scale >= 0.0) {
                 return Err(GfiError::InvalidConfig {
@@ -418,13 +404,7 @@ impl LearnerConfig {
                 });
             }
             if let ActionSearch::Budgeted { leaves } = s.action_search {
-                if leaves == 0 {
-                    return Err(GfiError::InvalidConfig {
-                        name: "leaves",
-                        value: 0.0,
-                        reason: "must be >= 1",
-                    });
-                }
+                at_least_one("leaves", leaves)?;
                 limits::at_most("search leaves", leaves, limits::MAX_SEARCH_LEAVES)?;
             }
             if !s.goal_effort.is_finite() {
@@ -459,41 +439,17 @@ impl LearnerConfig {
                         reason: "need at least one",
                     });
                 }
-                if g.goal_candidates == 0 {
-                    return Err(GfiError::InvalidConfig {
-                        name: "goal_candidates",
-                        value: 0.0,
-                        reason: "must be >= 1",
-                    });
-                }
+                at_least_one("goal_candidates", g.goal_candidates)?;
                 limits::at_most("goal candidates", g.goal_candidates, limits::MAX_CANDIDATES)?;
                 if let InsideGoals::VerifyLookup { draws, accuracy } = g.inside_goals {
-                    if let Some(a) = accuracy
-                        && !(a.is_finite() && a > 0.0)
-                    {
-                        return Err(GfiError::InvalidConfig {
-                            name: "lookup check accuracy",
-                            value: a,
-                            reason: "must be finite and > 0",
-                        });
+                    if let Some(a) = accuracy {
+                        finite_positive("lookup check accuracy", a)?;
                     }
-                    if draws == 0 {
-                        return Err(GfiError::InvalidConfig {
-                            name: "inside goal draws",
-                            value: 0.0,
-                            reason: "must be >= 1",
-                        });
-                    }
+                    at_least_one("inside goal draws", draws)?;
                     limits::at_most("inside goal draws", draws, limits::MAX_CANDIDATES)?;
                 }
                 if let Some(ll) = &g.local_linear {
-                    if ll.neighbours == 0 {
-                        return Err(GfiError::InvalidConfig {
-                            name: "local-linear neighbours",
-                            value: 0.0,
-                            reason: "must be >= 1",
-                        });
-                    }
+                    at_least_one("local-linear neighbours", ll.neighbours)?;
                     limits::at_most(
                         "local-linear neighbours",
                         ll.neighbours,
@@ -504,21 +460,9 @@ impl LearnerConfig {
                         ll.effort_iterations,
                         limits::MAX_CANDIDATES,
                     )?;
-                    if !(ll.ridge.is_finite() && ll.ridge > 0.0) {
-                        return Err(GfiError::InvalidConfig {
-                            name: "local-linear ridge",
-                            value: ll.ridge,
-                            reason: "must be finite and > 0",
-                        });
-                    }
-                    if let Some(&r) =
-                        ll.trust_radii.as_slice().iter().find(|r| !(r.is_finite() && **r > 0.0))
-                    {
-                        return Err(GfiError::InvalidConfig {
-                            name: "local-linear trust radius",
-                            value: r,
-                            reason: "must be finite and > 0",
-                        });
+                    finite_positive("local-linear ridge", ll.ridge)?;
+                    for &r in ll.trust_radii.as_slice() {
+                        finite_positive("local-linear trust radius", r)?;
                     }
                 }
                 limits::at_most(

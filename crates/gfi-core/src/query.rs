@@ -300,17 +300,18 @@ fn spread<const N: usize, const M: usize>(
     members: &[usize],
     lambda: &[f64],
 ) -> f64 {
+    // A bracket has at most 3 members (2-d); each is scaled once.
     let entries = table.entries();
+    let mut scaled = [[0.0; M]; 3];
     let mut mean = [0.0; M];
-    for (l, &i) in lambda.iter().zip(members) {
-        let u = table.scaled(&entries[i].action);
+    for ((l, &i), u) in lambda.iter().zip(members).zip(&mut scaled) {
+        *u = table.scaled(&entries[i].action);
         for c in 0..M {
             mean[c] += l * u[c];
         }
     }
     let mut s = 0.0;
-    for (l, &i) in lambda.iter().zip(members) {
-        let u = table.scaled(&entries[i].action);
+    for (l, u) in lambda.iter().zip(&scaled) {
         let mut d2 = 0.0;
         for c in 0..M {
             let d = u[c] - mean[c];
@@ -483,8 +484,9 @@ pub fn bracketed_performance_by<const N: usize, const M: usize, P: crate::plant:
     let (mut p, mut e, mut f) = (0.0, 0.0, 0.0);
     let (mut bracketed, mut failures) = (0, 0);
     let mut one = Vec::with_capacity(1);
+    let mut best = Vec::new();
     for g in grid {
-        let b = bracketed_action_by(table, g, penalty, pool, &bounds, rule)?;
+        let b = bracket_into(table, g, penalty, pool, &bounds, rule, &mut best)?;
         let outcome = if b.bracketed { plant.execute(&b.action).ok() } else { None };
         let scored =
             outcome.filter(|o| o.effort.is_finite() && o.result.iter().all(|v| v.is_finite()));

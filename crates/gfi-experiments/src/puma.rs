@@ -964,15 +964,15 @@ fn random_chunk(
         })
         .collect();
     let count = landed.len();
-    // Longest first; equal landings keep their order (a stable sort).
-    landed.sort_by(|x, y| y.0.total_cmp(&x.0));
-    landed.truncate(keep.max(1));
+    keep_longest(&mut landed, keep.max(1));
     (landed, count)
 }
 
-/// Whether every setpoint of `a` is within the velocity limits `v` (the action box).
-fn in_box(a: &Command, v: [f64; 2]) -> bool {
-    a.iter().enumerate().all(|(i, x)| x.abs() <= v[i / STEPS])
+/// Keeps the `keep` longest throws, longest first; equal landings keep their order (a stable
+/// sort).
+fn keep_longest(throws: &mut Vec<(f64, Command)>, keep: usize) {
+    throws.sort_by(|x, y| y.0.total_cmp(&x.0));
+    throws.truncate(keep);
 }
 
 /// A random monotone command: each joint's setpoints uniform on [0, v_max], sorted.
@@ -1015,21 +1015,18 @@ fn monotone_chunk(
     let mut landed: Vec<(f64, Command)> =
         commands.into_iter().filter_map(|a| t.throw(&a).ok().map(|r| (r.landing_mm, a))).collect();
     let count = landed.len();
-    // Longest first; equal landings keep their order (a stable sort).
-    landed.sort_by(|x, y| y.0.total_cmp(&x.0));
-    landed.truncate(keep);
+    keep_longest(&mut landed, keep);
     (landed, thrown, count)
 }
 
-/// A compass search from `start` that keeps every command `admissible` (for the velocity
-/// limits): moves of one setpoint by ±h·v_max, and of a setpoint with all the later ones of its
+/// A compass search from `start` that keeps every command `admissible`: moves of one setpoint by ±h·v_max, and of a setpoint with all the later ones of its
 /// joint (which keeps a monotone command's order), in a fixed order; the first move that throws
 /// farther is taken; when none does, h halves, down to `final_step`. Stops after `max_throws`
 /// throws. Steps and budget are the monotone search's.
 fn compass_search(
     cfg: &PumaConfig,
     start: (f64, Command),
-    admissible: fn(&Command, [f64; 2]) -> bool,
+    admissible: &(dyn Fn(&Command) -> bool + Sync),
     proto: &Thrower,
 ) -> (f64, Command, usize) {
     let mut t = proto.clone();
@@ -1049,7 +1046,7 @@ fn compass_search(
                         for x in &mut b[j * STEPS + k..j * STEPS + end] {
                             *x += sign * h * v[j];
                         }
-                        if !admissible(&b, v) {
+                        if !admissible(&b) {
                             continue;
                         }
                         throws += 1;
@@ -1235,21 +1232,18 @@ pub fn run_with_progress(
     let monotone_thrown: usize = samples.iter().map(|s| s.1).sum();
     let monotone_landed: usize = samples.iter().map(|s| s.2).sum();
     let mut pool: Vec<(f64, Command)> = samples.into_iter().flat_map(|s| s.0).collect();
-    pool.sort_by(|x, y| y.0.total_cmp(&x.0));
-    pool.truncate(keep);
-    let searched = par_map(
-        &pool,
-        |_, s| Ok(compass_search(cfg, *s, strategy::is_strictly_monotone, &proto)),
-        progress,
-    )?;
+    keep_longest(&mut pool, keep);
+    let monotone = |a: &Command| strategy::is_strictly_monotone(a, v);
+    let searched = par_map(&pool, |_, s| Ok(compass_search(cfg, *s, &monotone, &proto)), progress)?;
     let random_landed: usize = random.iter().map(|r| r.1).sum();
     let mut best_random: Vec<(f64, Command)> = random.into_iter().flat_map(|r| r.0).collect();
-    best_random.sort_by(|x, y| y.0.total_cmp(&x.0));
-    best_random.truncate(cfg.ceiling_starts.max(1));
+    keep_longest(&mut best_random, cfg.ceiling_starts.max(1));
+    let action_box = proto.bounds();
+    let in_box = |a: &Command| action_box.contains(a);
     let refined: Vec<(f64, Command, usize)> = if cfg.ceiling_starts == 0 {
         best_random.iter().map(|&(d, a)| (d, a, 0)).collect()
     } else {
-        par_map(&best_random, |_, s| Ok(compass_search(cfg, *s, in_box, &proto)), progress)?
+        par_map(&best_random, |_, s| Ok(compass_search(cfg, *s, &in_box, &proto)), progress)?
     };
     let references_wall = start.elapsed().as_secs_f64();
     let (mono_d, mono_a) = longest_of(searched.iter().map(|(d, a, _)| (*d, *a)))
