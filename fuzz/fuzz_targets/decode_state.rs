@@ -9,14 +9,18 @@
 //!
 //! Whatever decodes must be a working learner: a few steps run, the performance over a grid
 //! is a number (not NaN; it may be +∞ for a region so wide that squared distances overflow),
-//! and it saves again to bytes that decode.
+//! and it saves again to bytes that decode. The shape-free reader, `StateView::from_bytes`,
+//! must agree: it loads what the learner loads (with the same performance, to the bit) and
+//! refuses what the learner refuses with the same error, unless the mutation changed the
+//! shape (which only the typed learner refuses); whatever it loads evaluates without panic.
 #![no_main]
 
 use std::sync::OnceLock;
 
 use gfi_core::{
-    ActionBounds, FORMAT_VERSION, GfiConfig, GoalChoice, Learner, LearnerConfig, MAGIC, Method,
-    MooreConfig, Outcome, Penalty, Plant, PlantFailure, Region, RfiConfig, query,
+    ActionBounds, FORMAT_VERSION, GfiConfig, GfiError, GoalChoice, Learner, LearnerConfig, MAGIC,
+    Method, MooreConfig, Outcome, Penalty, Plant, PlantFailure, Region, RfiConfig, StateView,
+    query,
 };
 use libfuzzer_sys::fuzz_target;
 
@@ -104,7 +108,40 @@ fuzz_target!(|data: &[u8]| {
         }
         frame(&payload)
     };
-    if let Ok(mut l) = Learner::<1, 4>::from_bytes(&bytes) {
+    let view = StateView::from_bytes(&bytes);
+    let typed = Learner::<1, 4>::from_bytes(&bytes);
+    match (&typed, &view) {
+        (Ok(_), Err(e)) => panic!("the view refuses a state the learner loads: {e:?}"),
+        (Err(GfiError::DimensionMismatch { what, .. }), _)
+            if *what == "task dimension" || *what == "action dimension" => {}
+        // As text: an error may carry a NaN, which equals nothing.
+        (Err(e), Err(f)) => assert_eq!(format!("{e:?}"), format!("{f:?}"), "refusals differ"),
+        (Err(e), Ok(_)) => panic!("the view loads a state the learner refuses: {e:?}"),
+        (Ok(_), Ok(_)) => {}
+    }
+    if let Ok(v) = &view {
+        // Any shape: a small grid (if the shape allows one) evaluates without panic.
+        if v.task_dim() <= 3 {
+            if let Ok(grid) = v.grid(&vec![3; v.task_dim()]) {
+                if let Ok(p) = v.performance(&grid, &Penalty::default()) {
+                    assert!(!p.penalty.is_nan(), "view performance {p:?}");
+                }
+            }
+        }
+    }
+    if let Ok(mut l) = typed {
+        if let (Ok(grid), Ok(v)) = (query::grid(&l.config().region, [9]), &view) {
+            let typed = query::performance(l.table(), &grid, &Penalty::default());
+            let viewed = v.performance(&grid, &Penalty::default());
+            match (typed, viewed) {
+                (Ok(a), Ok(b)) => assert!(
+                    [a.penalty, a.error, a.effort].map(f64::to_bits)
+                        == [b.penalty, b.error, b.effort].map(f64::to_bits),
+                    "performance {a:?} (learner) vs {b:?} (view)"
+                ),
+                (a, b) => assert_eq!(format!("{a:?}"), format!("{b:?}"), "performance errors"),
+            }
+        }
         for _ in 0..5 {
             let _ = l.step(&mut Sum);
         }

@@ -11,18 +11,24 @@ const HELP: &str = "\
 cargo xtask <task>
 
 tasks:
-  reproduce-table2 [--quick] [--runs N] [--out DIR]
+  reproduce-table2 [--quick] [--runs N] [--out DIR] [--force]
                      the paper's Table 2: builds gfi-experiments in release and runs it;
-                     writes DIR/results.json and DIR/report.md (default target/table2)
-  reproduce-puma [--quick] [--runs N] [--out DIR]
+                     writes DIR/results.json and DIR/report.md (default target/table2, or
+                     target/table2-quick with --quick); an earlier run's DIR is replaced only
+                     with --force
+  reproduce-puma [--quick] [--runs N] [--out DIR] [--force]
                      the flexible PUMA (§3.2, §4.2) on thrower-flex: builds gfi-experiments in
                      release and runs it; writes DIR/results.json, report.md and the figures
-                     (default target/puma)
+                     (default target/puma, or target/puma-quick)
   regress [--only S] the quick variants (Table 2, sim-to-real, PUMA) against fixtures/*_quick.json
                      (S: table2, sim2real or puma, to check one)
   bless [--only S]   rewrites those fixtures from quick runs (the only writer)
   ci                 what .ci/run runs: fmt check, clippy -D warnings, tests, regress
-  sim-to-real [--quick] [--runs N] [--out DIR]
+  stress [--load K] [--runs R]
+                     the README's test command (cargo test --workspace --locked) R times
+                     (default 1) while K busy loops per core (default 4) run beside it: no test
+                     may depend on the machine's speed; run it before every submission
+  sim-to-real [--quick] [--runs N] [--out DIR] [--force]
                      the paper's §4.3: builds the gfi-reality plant and gfi in release, learns
                      on the real-plant stand-in with and without mental practice on the calibrated
                      crude model; writes DIR/results.json, report.md and figures
@@ -50,6 +56,7 @@ fn main() -> ExitCode {
             Err(e) => usage(&e),
         },
         Some("ci") => ci(),
+        Some("stress") => stress(rest),
         Some("fuzz") => fuzz(rest),
         Some("sim-to-real") => experiment("sim-to-real", rest),
         Some("help") | Some("--help") | Some("-h") | None => {
@@ -100,11 +107,14 @@ pub(crate) fn run_gfi(gfi_args: &[String], out: &Path) -> bool {
     matches!(Command::new(cargo()).args(&args).current_dir(&root).status(), Ok(s) if s.success())
 }
 
-/// `gfi <subcommand>` with `--quick`, `--runs N` passed on and `--out DIR` (default
-/// `target/<subcommand>`): the arguments for [`run_gfi`] and the output directory, or the
-/// usage error.
+/// `gfi <subcommand>` with `--quick`, `--runs N` and `--force` passed on and `--out DIR`
+/// (default `target/<subcommand>`, or `target/<subcommand>-quick` with `--quick`, so that a
+/// quick run never meets a full one's results): the arguments for [`run_gfi`] and the output
+/// directory, or the usage error.
 fn experiment_args(subcommand: &str, rest: &[String]) -> Result<(Vec<String>, PathBuf), ExitCode> {
-    let mut out = tidy::workspace_root().join("target").join(subcommand);
+    let quick = rest.iter().any(|a| a == "--quick");
+    let default = if quick { format!("{subcommand}-quick") } else { subcommand.to_owned() };
+    let mut out = tidy::workspace_root().join("target").join(default);
     let mut args = vec![subcommand.to_string()];
     let mut it = rest.iter();
     while let Some(a) = it.next() {
@@ -113,7 +123,7 @@ fn experiment_args(subcommand: &str, rest: &[String]) -> Result<(Vec<String>, Pa
                 Some(d) => out = PathBuf::from(d),
                 None => return Err(usage("--out needs a directory")),
             },
-            "--quick" => args.push(a.clone()),
+            "--quick" | "--force" => args.push(a.clone()),
             "--runs" => match it.next() {
                 Some(n) if n.parse::<usize>().is_ok() => {
                     args.push(a.clone());
@@ -191,6 +201,72 @@ fn fuzz(rest: &[String]) -> ExitCode {
 fn usage(msg: &str) -> ExitCode {
     eprintln!("error: {msg}\n\n{HELP}");
     ExitCode::from(2)
+}
+
+/// `cargo test --workspace --locked` (the README's test command) `runs` times beside `load`
+/// busy loops per core, stopping at the first failure. The loops are threads of this process
+/// that spin until the tests end.
+fn stress(rest: &[String]) -> ExitCode {
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let (mut load, mut runs) = (4usize, 1usize);
+    let mut it = rest.iter();
+    while let Some(a) = it.next() {
+        let n = || it.clone().next().and_then(|n| n.parse::<usize>().ok());
+        match a.as_str() {
+            "--load" => match n() {
+                Some(k) => {
+                    load = k;
+                    it.next();
+                }
+                None => return usage("--load needs a number"),
+            },
+            "--runs" => match n() {
+                Some(r) if r > 0 => {
+                    runs = r;
+                    it.next();
+                }
+                _ => return usage("--runs needs a positive number"),
+            },
+            other => return usage(&format!("unknown argument `{other}`")),
+        }
+    }
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let stop = Arc::new(AtomicBool::new(false));
+    let loops: Vec<_> = (0..load * cores)
+        .map(|_| {
+            let stop = Arc::clone(&stop);
+            std::thread::spawn(move || {
+                let mut x = 0u64;
+                while !stop.load(Ordering::Relaxed) {
+                    x = std::hint::black_box(x.wrapping_mul(6364136223846793005).wrapping_add(1));
+                }
+            })
+        })
+        .collect();
+    eprintln!("== {} busy loops ({load} per core on {cores} cores)", loops.len());
+    let root = tidy::workspace_root();
+    let mut code = ExitCode::SUCCESS;
+    for run in 1..=runs {
+        let args = ["test", "--workspace", "--locked"];
+        eprintln!("== run {run} of {runs}: cargo {}", args.join(" "));
+        let start = std::time::Instant::now();
+        let ok = matches!(Command::new(cargo()).args(args).current_dir(&root).status(), Ok(s) if s.success());
+        eprintln!(
+            "== run {run}: {} in {:.0} s",
+            if ok { "passed" } else { "FAILED" },
+            start.elapsed().as_secs_f64()
+        );
+        if !ok {
+            code = ExitCode::FAILURE;
+            break;
+        }
+    }
+    stop.store(true, Ordering::Relaxed);
+    for l in loops {
+        let _ = l.join();
+    }
+    code
 }
 
 /// Runs the CI checks in order and stops at the first failure.

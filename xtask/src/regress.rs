@@ -59,7 +59,7 @@ const SCORINGS: [&str; 2] = ["best_entry", "bracketing"];
 
 fn table2_summary() -> Option<Value> {
     let out = tidy::workspace_root().join("target/regress");
-    if !run_gfi(&["table2", "--quick"].map(String::from), &out) {
+    if !run_gfi(&["table2", "--quick", "--force"].map(String::from), &out) {
         return None;
     }
     let results = read_json(&out.join("results.json"))?;
@@ -90,7 +90,7 @@ fn sim2real_summary() -> Option<Value> {
     if !crate::build_reality() {
         return None;
     }
-    let args = ["sim-to-real", "--quick"].map(String::from);
+    let args = ["sim-to-real", "--quick", "--force"].map(String::from);
     if !run_gfi(&args, &out) {
         return None;
     }
@@ -127,7 +127,7 @@ fn sim2real_summary() -> Option<Value> {
 
 fn puma_summary() -> Option<Value> {
     let out = tidy::workspace_root().join("target/regress-puma");
-    if !run_gfi(&["puma", "--quick"].map(String::from), &out) {
+    if !run_gfi(&["puma", "--quick", "--force"].map(String::from), &out) {
         return None;
     }
     let results = read_json(&out.join("results.json"))?;

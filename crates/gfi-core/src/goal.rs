@@ -9,6 +9,7 @@ use crate::table::Table;
 
 /// An axis-aligned box of task space: [lower_k, upper_k] per dimension.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Region {
     /// Lower corner.
     pub lower: Vec<f64>,
@@ -53,10 +54,12 @@ impl Region {
     }
 
     /// Whether `p` lies in the region (a region of another dimension contains nothing).
-    pub fn contains<const N: usize>(&self, p: &[f64; N]) -> bool {
-        self.lower.len() == N
-            && self.upper.len() == N
-            && (0..N).all(|k| p[k] >= self.lower[k] && p[k] <= self.upper[k])
+    /// It takes a point of any length (`&[f64; N]` coerces), so that a state read without its
+    /// dimensions as types ([`crate::StateView`]) is checked by the same test.
+    pub fn contains(&self, p: &[f64]) -> bool {
+        self.lower.len() == p.len()
+            && self.upper.len() == p.len()
+            && (0..p.len()).all(|k| p[k] >= self.lower[k] && p[k] <= self.upper[k])
     }
 
     /// The first component of `p` outside the region, as an error.
@@ -92,6 +95,7 @@ pub enum GoalPart {
 
 /// How goals are chosen.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum GoalChoice {
     /// Uniform over the desired region.
     Uniform,

@@ -35,6 +35,7 @@ pub enum Units {
 /// the spec's proposal in absolute units (the paper's configuration and Moore's);
 /// [`ScreenConfig::scale_free`] is ours.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ScreenConfig {
     /// Result tolerance τ around the goal (default 10 result units).
     pub tol: f64,
@@ -160,6 +161,7 @@ fn finite_positive(name: &'static str, v: f64) -> Result<(), GfiError> {
 /// [`GoalChoice::OpenFrontier`]); goals from other parts are unaffected.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[non_exhaustive]
+#[serde(deny_unknown_fields)]
 pub enum InsideGoals {
     /// As every other goal: the hardest of `goal_candidates` draws.
     #[default]
@@ -186,6 +188,7 @@ pub enum InsideGoals {
 /// Guided Table Fill In. `GfiConfig::default()` is our best learner; [`GfiConfig::paper`] is
 /// the paper's algorithm with the spec's defaults.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct GfiConfig {
     /// Random modifications of the best entry per iteration (paper 5, ours 2).
     pub local_candidates: usize,
@@ -286,6 +289,7 @@ impl GfiConfig {
 /// and uniform random candidates, the same screen without the effort dimension; no goodness, no
 /// interpolation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct MooreConfig {
     /// Local modifications per iteration (default 5).
     pub local_candidates: usize,
@@ -310,6 +314,7 @@ impl Default for MooreConfig {
 
 /// Random fill-in: actions uniform over a box (which may be smaller than the bounds).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct RfiConfig {
     /// The sampling box.
     pub sampling: ActionBounds,
@@ -335,6 +340,7 @@ pub enum Method {
 
 /// Everything that defines a run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct LearnerConfig {
     /// The learner.
     pub method: Method,
@@ -376,16 +382,7 @@ impl LearnerConfig {
         self.goal.validate(n)?;
         at_least_one("goodness_k", self.goodness_k)?;
         limits::at_most("goodness_k", self.goodness_k, limits::MAX_GOODNESS_K)?;
-        let w = self.penalty.error_weight;
-        if !(w.is_finite() && w >= 0.0) {
-            return Err(GfiError::InvalidConfig {
-                name: "error_weight",
-                value: w,
-                reason: "must be finite and >= 0",
-            });
-        }
-        let w = self.penalty.effort_weight;
-        finite_positive("effort_weight", w)?;
+        self.penalty.validate()?;
         let screen_ok = |s: &ScreenConfig| -> Result<(), GfiError> {
             for (name, v) in [
                 ("tol", s.tol),
@@ -558,6 +555,8 @@ pub struct Learner<const N: usize, const M: usize> {
     /// A goal whose lookup check missed ([`InsideGoals::VerifyLookup`]): the next goal
     /// inside the range (saved with the state).
     pub(crate) hole: Option<[f64; N]>,
+    /// The application's opaque text ([`Learner::set_metadata`]; saved with the state).
+    pub(crate) metadata: Option<String>,
 }
 
 /// A trial proposed and not yet recorded: what [`Learner::propose`] returns.
@@ -663,6 +662,19 @@ impl<const N: usize, const M: usize, P: Plant<N, M>> EffortModel<M> for PlantEff
     }
 }
 
+/// What [`Learner::new`] checks, for dimensions known at run time (a `Learner<N, M>` passes
+/// `N` and `M`; a saved state of any shape its own, [`crate::StateView::from_bytes`]): bounds
+/// of `m` components and the configuration valid for an `n`-dimensional task.
+pub(crate) fn check_setup(
+    config: &LearnerConfig,
+    bounds: &ActionBounds,
+    n: usize,
+    m: usize,
+) -> Result<(), GfiError> {
+    bounds.check_dim(m, "action bounds")?;
+    config.validate(n, m)
+}
+
 /// The screen's parameters in the plant's units for this iteration.
 struct Effective {
     tol: f64,
@@ -678,8 +690,7 @@ struct Effective {
 impl<const N: usize, const M: usize> Learner<N, M> {
     /// A learner with an empty table for a plant with `bounds`.
     pub fn new(config: LearnerConfig, bounds: ActionBounds) -> Result<Self, GfiError> {
-        bounds.check_dim(M, "action bounds")?;
-        config.validate(N, M)?;
+        check_setup(&config, &bounds, N, M)?;
         let scale: [f64; M] = std::array::from_fn(|i| {
             let w = 0.5 * (bounds.upper()[i] - bounds.lower()[i]);
             if w > 0.0 { w } else { 1.0 }
@@ -711,6 +722,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             local_points: Vec::new(),
             pending: None,
             hole: None,
+            metadata: None,
         })
     }
 
@@ -753,6 +765,23 @@ impl<const N: usize, const M: usize> Learner<N, M> {
     /// Iterations (executions) so far.
     pub fn iteration(&self) -> u64 {
         self.iteration
+    }
+
+    /// Sets the learner's metadata: an opaque text saved with the state and read back by
+    /// [`Learner::from_bytes`] and [`crate::StateView::from_bytes`] (by convention JSON written
+    /// by the application, such as the plant's hello with its region and units; gfi-core never
+    /// interprets it and nothing the learner does depends on it). `None` removes it. More than
+    /// [`limits::MAX_METADATA_BYTES`] bytes is `TooLarge` (carrying the length) and leaves the
+    /// metadata as it was.
+    pub fn set_metadata(&mut self, metadata: Option<String>) -> Result<(), GfiError> {
+        crate::persist::check_metadata(metadata.as_deref())?;
+        self.metadata = metadata;
+        Ok(())
+    }
+
+    /// The learner's metadata ([`Learner::set_metadata`]), if any.
+    pub fn metadata(&self) -> Option<&str> {
+        self.metadata.as_deref()
     }
 
     /// The current sensitivity estimates s_k (task dimensions, then effort).

@@ -64,7 +64,8 @@
 //!
 //! Every random draw comes from one seed through ChaCha8 streams ([`rng::stream`]); the same
 //! configuration gives the same bits. [`Learner::to_bytes`] / [`Learner::from_bytes`] save and
-//! restore the whole state, with a version and a checksum.
+//! restore the whole state, with a version and a checksum; [`StateView::from_bytes`] reads a
+//! state of any shape, with the same checks, to evaluate, inspect or export it.
 
 mod error;
 mod goal;
@@ -86,7 +87,7 @@ pub use learner::{
     MooreConfig, Proposal, RfiConfig, ScreenConfig, StepReport, Units,
 };
 pub use local_linear::{LocalLinearConfig, TrustRadii};
-pub use persist::{FORMAT_VERSION, MAGIC, StateHeader, peek_header};
+pub use persist::{EntryView, FORMAT_VERSION, MAGIC, StateHeader, StateView, peek_header};
 pub use plant::{ActionBounds, Outcome, Plant, PlantFailure};
 pub use query::{Penalty, Performance};
 pub use table::{ActionSearch, Entry, Origin, Table};

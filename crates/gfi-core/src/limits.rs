@@ -25,6 +25,10 @@ pub const MAX_ENTRIES: usize = (u32::MAX - 1) as usize;
 /// Goals in an evaluation grid ([`crate::query::grid`]).
 pub const MAX_GRID_POINTS: usize = 1 << 28;
 
+/// Bytes of a learner's metadata text ([`crate::Learner::set_metadata`]): 1 MiB, room for a
+/// plant's hello many times over.
+pub const MAX_METADATA_BYTES: usize = 1 << 20;
+
 /// `TooLarge` unless `requested <= limit`.
 pub(crate) fn at_most(what: &'static str, requested: usize, limit: usize) -> Result<(), GfiError> {
     if requested <= limit {

@@ -33,6 +33,7 @@ use crate::error::GfiError;
 
 /// Configuration of the local-linear source.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct LocalLinearConfig {
     /// Neighbours of the anchor the model is fitted on (default 24).
     pub neighbours: usize,

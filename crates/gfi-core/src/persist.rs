@@ -11,18 +11,26 @@
 //! as [`Learner::new`] validates them, the iteration counter must equal the number of entries,
 //! every entry's action must be finite and inside the bounds, a success must have a finite
 //! result and a finite non-negative effort, a failure no result and an infinite effort, the
-//! in-range flag must agree with the region, and the sensitivity history must hold finite
-//! non-negative values, no more per list than there are entries. Each refusal is a typed error
-//! that names the entry and the value.
+//! in-range flag must agree with the region, the sensitivity history must hold finite
+//! non-negative values, no more per list than there are entries, and the metadata must be
+//! within [`limits::MAX_METADATA_BYTES`]. Each refusal is a typed error that names the entry
+//! and the value.
+//!
+//! The checks run once, in one place ([`check_snapshot`]), on dimensions read from the state:
+//! [`Learner::from_bytes`] first requires them to be its `N` and `M`, then builds the learner
+//! from what passed; [`StateView::from_bytes`] reads a state of any shape through the same
+//! checks, so that a tool can evaluate, inspect and export every state a learner can write.
 //!
 //! gfi-core touches no file; `gfi-experiments` writes these bytes to disk atomically.
 
 use serde::{Deserialize, Serialize};
 
 use crate::error::GfiError;
-use crate::learner::{Learner, LearnerConfig};
+use crate::goal::Region;
+use crate::learner::{Learner, LearnerConfig, Pending, check_setup};
 use crate::limits;
 use crate::plant::{ActionBounds, BoundsRecord};
+use crate::query::{self, Penalty, Performance, Scored};
 use crate::rng::RngState;
 use crate::screen::RunningMedian;
 use crate::table::{Entry, Origin};
@@ -34,18 +42,30 @@ pub const MAGIC: [u8; 8] = *b"GFILRNR\0";
 /// source and goal candidates, the frontier goal choice and the `LocalLinear` origin; 4: the
 /// pending proposal (ask/tell), the open-frontier goal choice and the screen's effort target;
 /// 5: GFI's inside-goal choice, the lookup check of a pending trial and the learner's hole.
-/// 6: the lookup check's accuracy.
+/// 6: the lookup check's accuracy. 7: the learner's metadata ([`Learner::set_metadata`]), an
+/// optional text after the hole, at the payload's end.
 /// Older files are refused with `UnsupportedVersion`.
-pub const FORMAT_VERSION: u32 = 6;
+pub const FORMAT_VERSION: u32 = 7;
 const HEADER: usize = 8 + 4 + 8;
 
-#[derive(Serialize, Deserialize)]
-struct EntryRecord {
-    action: Vec<f64>,
-    result: Option<Vec<f64>>,
-    effort: f64,
-    in_range: bool,
-    origin: Origin,
+/// One stored entry as a saved state holds it, with the dimensions of the state: what
+/// [`StateView::entries`] lists (an entry of a `Learner<N, M>`'s table with its goodness left
+/// out, which is derived). In a view that decoded, `action` has the state's action dimension,
+/// is finite and lies inside its bounds; a success has a finite `result` of the task dimension
+/// and a finite effort ≥ 0; a failure no result and an effort of +∞; `in_range` agrees with
+/// the region.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EntryView {
+    /// The action, p_act.
+    pub action: Vec<f64>,
+    /// The task result, p_res; `None` when the plant failed.
+    pub result: Option<Vec<f64>>,
+    /// The control effort, p_eff (+∞ for a failure).
+    pub effort: f64,
+    /// Whether the result lies inside the desired region.
+    pub in_range: bool,
+    /// How the action was produced.
+    pub origin: Origin,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -69,9 +89,26 @@ struct Snapshot {
     iteration: u64,
     rng: RngState,
     sensitivity: Vec<RunningMedian>,
-    entries: Vec<EntryRecord>,
+    entries: Vec<EntryView>,
     pending: Option<PendingRecord>,
     hole: Option<Vec<f64>>,
+    metadata: Option<String>,
+}
+
+/// A decoded snapshot that passed every sense check ([`check_snapshot`]), with its bounds
+/// validated: what a learner or a view is built from.
+struct Checked {
+    task_dim: usize,
+    action_dim: usize,
+    config: LearnerConfig,
+    bounds: ActionBounds,
+    iteration: u64,
+    rng: RngState,
+    sensitivity: Vec<RunningMedian>,
+    entries: Vec<EntryView>,
+    pending: Option<PendingRecord>,
+    hole: Option<Vec<f64>>,
+    metadata: Option<String>,
 }
 
 impl<const N: usize, const M: usize> Learner<N, M> {
@@ -89,7 +126,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                 .table
                 .entries()
                 .iter()
-                .map(|e| EntryRecord {
+                .map(|e| EntryView {
                     action: e.action.to_vec(),
                     result: e.result.map(|r| r.to_vec()),
                     effort: e.effort,
@@ -108,6 +145,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                 checks_lookup: p.checks_lookup,
             }),
             hole: self.hole.map(|g| g.to_vec()),
+            metadata: self.metadata.clone(),
         };
         let payload =
             postcard::to_allocvec(&snap).map_err(|e| GfiError::Decode { reason: e.to_string() })?;
@@ -123,11 +161,10 @@ impl<const N: usize, const M: usize> Learner<N, M> {
 
     /// Rebuilds a learner from [`Learner::to_bytes`] output. Truncated, corrupted,
     /// future-version or senseless input (see the module docs) gives a typed error and nothing
-    /// is loaded.
+    /// is loaded; so does a state of another shape (`DimensionMismatch`: read it with
+    /// [`StateView::from_bytes`], or pick the shape with [`peek_header`]).
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, GfiError> {
-        let payload = checked_payload(bytes)?;
-        let snap: Snapshot = postcard::from_bytes(payload)
-            .map_err(|e| GfiError::Decode { reason: e.to_string() })?;
+        let snap = decode(bytes)?;
         if snap.task_dim as usize != N {
             return Err(GfiError::DimensionMismatch {
                 what: "task dimension",
@@ -142,90 +179,208 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                 got: snap.action_dim as usize,
             });
         }
-        if snap.sensitivity.len() != N + 1 {
-            return Err(GfiError::Decode {
-                reason: "sensitivity list has the wrong length".into(),
-            });
-        }
-        let bounds = ActionBounds::new(snap.bounds.lower, snap.bounds.upper)?;
-        let mut learner = Learner::new(snap.config, bounds)?;
-        let count = snap.entries.len();
-        limits::at_most("entries in the state", count, limits::MAX_ENTRIES)?;
-        if snap.iteration != count as u64 {
-            return Err(GfiError::IterationMismatch {
-                iteration: snap.iteration,
-                entries: count as u64,
-            });
-        }
-        for (list, m) in snap.sensitivity.iter().enumerate() {
-            if m.len() > count {
-                return Err(GfiError::InvalidSensitivity {
-                    list,
-                    index: m.len() - 1,
-                    value: m.values()[m.len() - 1],
-                    reason: "more values than entries",
-                });
-            }
-            if let Some((index, &value)) =
-                m.values().iter().enumerate().find(|(_, v)| !(v.is_finite() && **v >= 0.0))
-            {
-                return Err(GfiError::InvalidSensitivity {
-                    list,
-                    index,
-                    value,
-                    reason: "must be finite and >= 0",
-                });
-            }
-        }
+        let s = check_snapshot(snap)?;
+        // Everything below was checked for these dimensions; the conversions cannot fail, and
+        // would be typed errors if they did.
+        let wrong = |what: &str| GfiError::Decode { reason: format!("{what} of the wrong length") };
+        let mut learner = Learner::new(s.config, s.bounds)?;
+        let count = s.entries.len();
         learner.table.try_reserve(count).map_err(|_| GfiError::TooLarge {
             what: "memory for the entries",
             requested: count as u128,
             limit: limits::MAX_ENTRIES as u128,
         })?;
-        for (i, rec) in snap.entries.into_iter().enumerate() {
-            let action: [f64; M] = rec.action.try_into().map_err(|_| GfiError::Decode {
-                reason: format!("entry {i}: action of the wrong length"),
-            })?;
+        for rec in s.entries {
+            let action: [f64; M] = rec.action.try_into().map_err(|_| wrong("action"))?;
             let result = match rec.result {
-                Some(r) => Some(<[f64; N]>::try_from(r).map_err(|_| GfiError::Decode {
-                    reason: format!("entry {i}: result of the wrong length"),
-                })?),
+                Some(r) => Some(<[f64; N]>::try_from(r).map_err(|_| wrong("result"))?),
                 None => None,
             };
-            let entry = Entry {
+            if result.is_some() {
+                learner.effort_median.push(rec.effort);
+            }
+            learner.table.push(Entry {
                 action,
                 result,
                 effort: rec.effort,
                 goodness: 0.0,
                 in_range: rec.in_range,
                 origin: rec.origin,
-            };
-            check_entry(i, &entry, &learner)?;
-            if entry.result.is_some() {
-                learner.effort_median.push(entry.effort);
-            }
-            learner.table.push(entry);
+            });
         }
-        learner.iteration = snap.iteration;
-        if let Some(p) = snap.pending {
-            learner.pending = Some(check_pending(p, &learner)?);
+        learner.iteration = s.iteration;
+        if let Some(p) = s.pending {
+            learner.pending = Some(Pending {
+                id: p.id,
+                action: p.action.try_into().map_err(|_| wrong("pending action"))?,
+                origin: p.origin,
+                goal: match p.goal {
+                    Some(g) => Some(g.try_into().map_err(|_| wrong("pending goal"))?),
+                    None => None,
+                },
+                log_p: p.log_p,
+                candidates: p.candidates as usize,
+                nearest: p.nearest.map(|n| n.map(|(j, d)| (j as usize, d))),
+                checks_lookup: p.checks_lookup,
+            });
         }
-        if let Some(h) = snap.hole {
-            let bad = |reason: &str| GfiError::Decode { reason: format!("hole: {reason}") };
-            if h.len() != N {
-                return Err(bad("wrong dimension"));
-            }
-            if h.iter().any(|v| !v.is_finite()) {
-                return Err(bad("not finite"));
-            }
-            learner.hole = Some(std::array::from_fn(|k| h[k]));
+        if let Some(h) = s.hole {
+            learner.hole = Some(h.try_into().map_err(|_| wrong("hole"))?);
         }
-        learner.rng = snap.rng.restore();
-        learner.sensitivity = snap.sensitivity;
+        learner.rng = s.rng.restore();
+        learner.sensitivity = s.sensitivity;
         for m in &mut learner.sensitivity {
             m.rebuild();
         }
+        learner.metadata = s.metadata;
         Ok(learner)
+    }
+}
+
+/// A saved state read without its dimensions as types: any state a `Learner<N, M>` can write,
+/// whatever its task dimension N and action dimension M, with the same checks as
+/// [`Learner::from_bytes`] (the same errors, but for the shape, which is read rather than
+/// required). It holds what a tool needs to evaluate, inspect and export a state — the
+/// configuration, the bounds, the entries, the pending proposal's id, the metadata — and can be
+/// built only by decoding, so everything in it passed the checks. The generator, the
+/// sensitivity history and the derived indices are not kept: a view cannot learn; its
+/// best-entry queries scan the entries (O(entries) per goal) and answer as the learner's
+/// indices do, to the bit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StateView {
+    task_dim: usize,
+    action_dim: usize,
+    config: LearnerConfig,
+    bounds: ActionBounds,
+    iteration: u64,
+    entries: Vec<EntryView>,
+    pending: Option<u64>,
+    metadata: Option<String>,
+}
+
+impl StateView {
+    /// Decodes and checks a state of any shape written by [`Learner::to_bytes`]: truncated,
+    /// corrupted, other-version or senseless input gives the typed error
+    /// [`Learner::from_bytes`] gives. Nothing is allocated beyond the decoded payload.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self, GfiError> {
+        let s = check_snapshot(decode(bytes)?)?;
+        Ok(Self {
+            task_dim: s.task_dim,
+            action_dim: s.action_dim,
+            config: s.config,
+            bounds: s.bounds,
+            iteration: s.iteration,
+            entries: s.entries,
+            pending: s.pending.map(|p| p.id),
+            metadata: s.metadata,
+        })
+    }
+
+    /// The task dimension N of the learner that wrote the state.
+    pub fn task_dim(&self) -> usize {
+        self.task_dim
+    }
+
+    /// The action dimension M of the learner that wrote the state.
+    pub fn action_dim(&self) -> usize {
+        self.action_dim
+    }
+
+    /// The learner's configuration (valid for this shape, as [`Learner::new`] requires).
+    pub fn config(&self) -> &LearnerConfig {
+        &self.config
+    }
+
+    /// The action bounds (lower and upper corners of `action_dim` components).
+    pub fn bounds(&self) -> &ActionBounds {
+        &self.bounds
+    }
+
+    /// Iterations (executions) the learner had done: the number of entries.
+    pub fn iteration(&self) -> u64 {
+        self.iteration
+    }
+
+    /// Every stored entry in execution order (failures included).
+    pub fn entries(&self) -> &[EntryView] {
+        &self.entries
+    }
+
+    /// Number of entries with a result.
+    pub fn successes(&self) -> usize {
+        self.entries.iter().filter(|e| e.result.is_some()).count()
+    }
+
+    /// The id of the proposal waiting for its outcome ([`Learner::pending`]), if any.
+    pub fn pending_id(&self) -> Option<u64> {
+        self.pending
+    }
+
+    /// The learner's metadata ([`Learner::set_metadata`]), if any.
+    pub fn metadata(&self) -> Option<&str> {
+        self.metadata.as_deref()
+    }
+
+    /// The evaluation grid over the state's region with `counts[k]` goals along task
+    /// dimension k: [`query::grid`] for this state's task dimension ([`query::grid_of`]).
+    /// `DimensionMismatch` unless there is one count per task dimension; the grid's own errors
+    /// otherwise.
+    pub fn grid(&self, counts: &[usize]) -> Result<Vec<Vec<f64>>, GfiError> {
+        if counts.len() != self.task_dim {
+            return Err(GfiError::DimensionMismatch {
+                what: "grid counts",
+                expected: self.task_dim,
+                got: counts.len(),
+            });
+        }
+        query::grid_of(&self.config.region, counts)
+    }
+
+    /// The entry with the lowest penalty for `goal`: what [`query::best_entry`] answers on the
+    /// learner's table, to the bit. `DimensionMismatch` for a goal of another length than the
+    /// task dimension, `NonFinite` for a NaN or infinite component, `EmptyTable` without a
+    /// successful entry, `InvalidConfig` for a penalty no learner accepts
+    /// ([`Penalty::validate`]).
+    pub fn best_entry(&self, goal: &[f64], penalty: &Penalty) -> Result<Scored, GfiError> {
+        let mut found = None;
+        // A grid of one goal: the same checks, in the same order, as a performance.
+        self.best_over(std::slice::from_ref(&goal), penalty, |s| found = Some(s))?;
+        found.ok_or(GfiError::EmptyTable)
+    }
+
+    /// The best-entry performance over `goals` (mean penalty, error and effort of each goal's
+    /// lowest-penalty entry): what [`query::performance`] computes on the learner's table for
+    /// the same goals, to the bit (the same loop over the goals, with the index's search
+    /// replaced by a scan that gives its answers). Errors: an empty goal list
+    /// (`InvalidConfig`), a goal of another length than the task dimension
+    /// (`DimensionMismatch`), a NaN or infinite goal component (`NonFinite`), no successful
+    /// entry (`EmptyTable`), a penalty no learner accepts (`InvalidConfig`,
+    /// [`Penalty::validate`]).
+    pub fn performance<G: AsRef<[f64]>>(
+        &self,
+        goals: &[G],
+        penalty: &Penalty,
+    ) -> Result<Performance, GfiError> {
+        self.best_over(goals, penalty, |_| ())
+    }
+
+    /// [`StateView::performance`], handing each goal's best entry to `seen` as well.
+    fn best_over<G: AsRef<[f64]>>(
+        &self,
+        goals: &[G],
+        penalty: &Penalty,
+        mut seen: impl FnMut(Scored),
+    ) -> Result<Performance, GfiError> {
+        penalty.validate()?;
+        let scan = |goal: &[f64]| {
+            let entries = self.entries.iter().map(|e| (e.effort, e.result.as_deref()));
+            query::least_penalty_scan(entries, goal, penalty)
+        };
+        query::mean_best(goals, self.task_dim, |g| {
+            let s = scan(g.as_ref())?;
+            seen(s);
+            self.entries.get(s.index).map(|e| (s, e.effort))
+        })
     }
 }
 
@@ -243,7 +398,7 @@ pub struct StateHeader {
 /// Checks magic, version, length and checksum of a saved state and reads its dimensions, so
 /// that a caller holding learners of several shapes can pick the right `Learner<N, M>` once
 /// (instead of trying one and misreading its refusal). The rest is checked by
-/// [`Learner::from_bytes`].
+/// [`Learner::from_bytes`] (or [`StateView::from_bytes`], which reads any shape).
 pub fn peek_header(bytes: &[u8]) -> Result<StateHeader, GfiError> {
     let payload = checked_payload(bytes)?;
     // The snapshot starts with the two dimensions, so decoding them alone reads its prefix.
@@ -254,6 +409,19 @@ pub fn peek_header(bytes: &[u8]) -> Result<StateHeader, GfiError> {
         task_dim: task_dim as usize,
         action_dim: action_dim as usize,
     })
+}
+
+/// `TooLarge` (with the length in bytes) for metadata beyond [`limits::MAX_METADATA_BYTES`]:
+/// the one rule of [`Learner::set_metadata`] and of decoding.
+pub(crate) fn check_metadata(metadata: Option<&str>) -> Result<(), GfiError> {
+    let len = metadata.map_or(0, str::len);
+    limits::at_most("metadata bytes", len, limits::MAX_METADATA_BYTES)
+}
+
+/// The snapshot of a state whose magic, version, length and checksum are right.
+fn decode(bytes: &[u8]) -> Result<Snapshot, GfiError> {
+    postcard::from_bytes(checked_payload(bytes)?)
+        .map_err(|e| GfiError::Decode { reason: e.to_string() })
 }
 
 /// The payload of a state whose magic, version, length and checksum are right.
@@ -294,81 +462,165 @@ fn checked_payload(bytes: &[u8]) -> Result<&[u8], GfiError> {
     Ok(&bytes[HEADER..body_end])
 }
 
-/// The sense checks of a decoded pending proposal: the next id, a finite action inside the
-/// bounds, a finite goal, a known nearest entry with a result, a count within its limit.
-fn check_pending<const N: usize, const M: usize>(
-    p: PendingRecord,
-    learner: &Learner<N, M>,
-) -> Result<crate::learner::Pending<N, M>, GfiError> {
-    let bad = |reason: &str| GfiError::Decode { reason: format!("pending proposal: {reason}") };
-    if p.id != learner.iteration + 1 {
-        return Err(GfiError::IterationMismatch { iteration: p.id, entries: learner.iteration });
+/// Every sense check of a decoded snapshot (see the module docs), on the dimensions it states,
+/// in a fixed order (so the first fault found is the one reported): the sensitivity lists'
+/// count, the bounds, the configuration ([`check_setup`], what [`Learner::new`] checks), the
+/// entry count and the iteration counter, the sensitivity values, each entry in order, the
+/// pending proposal, the hole, the metadata.
+fn check_snapshot(snap: Snapshot) -> Result<Checked, GfiError> {
+    let (n, m) = (snap.task_dim as usize, snap.action_dim as usize);
+    if snap.sensitivity.len() != n.saturating_add(1) {
+        return Err(GfiError::Decode { reason: "sensitivity list has the wrong length".into() });
     }
-    let action: [f64; M] = p.action.try_into().map_err(|_| bad("action of the wrong length"))?;
-    if action.iter().any(|v| !v.is_finite()) || !learner.bounds.contains(&action) {
+    let bounds = ActionBounds::new(snap.bounds.lower, snap.bounds.upper)?;
+    check_setup(&snap.config, &bounds, n, m)?;
+    let count = snap.entries.len();
+    limits::at_most("entries in the state", count, limits::MAX_ENTRIES)?;
+    if snap.iteration != count as u64 {
+        return Err(GfiError::IterationMismatch {
+            iteration: snap.iteration,
+            entries: count as u64,
+        });
+    }
+    for (list, median) in snap.sensitivity.iter().enumerate() {
+        check_sensitivity(list, median.values(), count)?;
+    }
+    for (i, e) in snap.entries.iter().enumerate() {
+        check_entry(i, e, n, m, &bounds, &snap.config.region)?;
+    }
+    if let Some(p) = &snap.pending {
+        check_pending(p, snap.iteration, n, m, &bounds, &snap.entries)?;
+    }
+    if let Some(h) = &snap.hole {
+        let bad = |reason: &str| GfiError::Decode { reason: format!("hole: {reason}") };
+        if h.len() != n {
+            return Err(bad("wrong dimension"));
+        }
+        if h.iter().any(|v| !v.is_finite()) {
+            return Err(bad("not finite"));
+        }
+    }
+    check_metadata(snap.metadata.as_deref())?;
+    Ok(Checked {
+        task_dim: n,
+        action_dim: m,
+        config: snap.config,
+        bounds,
+        iteration: snap.iteration,
+        rng: snap.rng,
+        sensitivity: snap.sensitivity,
+        entries: snap.entries,
+        pending: snap.pending,
+        hole: snap.hole,
+        metadata: snap.metadata,
+    })
+}
+
+/// The sense checks of sensitivity list `list` in a state of `entries` entries: finite values
+/// ≥ 0, no more than one per entry.
+fn check_sensitivity(list: usize, values: &[f64], entries: usize) -> Result<(), GfiError> {
+    if let Some(&last) = values.last().filter(|_| values.len() > entries) {
+        return Err(GfiError::InvalidSensitivity {
+            list,
+            index: values.len() - 1,
+            value: last,
+            reason: "more values than entries",
+        });
+    }
+    if let Some((index, &value)) =
+        values.iter().enumerate().find(|(_, v)| !(v.is_finite() && **v >= 0.0))
+    {
+        return Err(GfiError::InvalidSensitivity {
+            list,
+            index,
+            value,
+            reason: "must be finite and >= 0",
+        });
+    }
+    Ok(())
+}
+
+/// The sense checks of a decoded pending proposal of a state with `iteration` executions:
+/// the next id, a finite action of `m` components inside the bounds, a finite goal of `n`, a
+/// log probability ≤ 0, a count within its limit, a lookup check only with a goal, a known
+/// nearest entry with a result at a finite distance ≥ 0.
+fn check_pending(
+    p: &PendingRecord,
+    iteration: u64,
+    n: usize,
+    m: usize,
+    bounds: &ActionBounds,
+    entries: &[EntryView],
+) -> Result<(), GfiError> {
+    let bad = |reason: &str| GfiError::Decode { reason: format!("pending proposal: {reason}") };
+    if p.id != iteration.saturating_add(1) {
+        return Err(GfiError::IterationMismatch { iteration: p.id, entries: iteration });
+    }
+    if p.action.len() != m {
+        return Err(bad("action of the wrong length"));
+    }
+    if p.action.iter().any(|v| !v.is_finite()) || !bounds.contains(&p.action) {
         return Err(bad("action not finite or outside the bounds"));
     }
-    let goal = match p.goal {
-        Some(g) => {
-            let g: [f64; N] = g.try_into().map_err(|_| bad("goal of the wrong length"))?;
-            if g.iter().any(|v| !v.is_finite()) {
-                return Err(bad("goal not finite"));
-            }
-            Some(g)
+    if let Some(g) = &p.goal {
+        if g.len() != n {
+            return Err(bad("goal of the wrong length"));
         }
-        None => None,
-    };
+        if g.iter().any(|v| !v.is_finite()) {
+            return Err(bad("goal not finite"));
+        }
+    }
     if p.log_p.is_some_and(|l| l.is_nan() || l > 0.0) {
         return Err(bad("log probability NaN or above 0"));
     }
     if p.candidates > limits::MAX_CANDIDATES as u64 {
         return Err(bad("candidate count beyond its limit"));
     }
-    if p.checks_lookup && goal.is_none() {
+    if p.checks_lookup && p.goal.is_none() {
         return Err(bad("a lookup check without a goal"));
     }
-    let entries = learner.table.entries();
-    let nearest = match p.nearest {
-        Some(Some((j, d))) => {
-            let ok = (j as usize) < entries.len()
-                && entries[j as usize].result.is_some()
-                && d.is_finite()
-                && d >= 0.0;
-            if !ok {
-                return Err(bad("nearest entry unknown, failed, or at a bad distance"));
-            }
-            Some(Some((j as usize, d)))
+    if let Some(Some((j, d))) = p.nearest {
+        let known = usize::try_from(j)
+            .ok()
+            .and_then(|j| entries.get(j))
+            .is_some_and(|e| e.result.is_some());
+        if !(known && d.is_finite() && d >= 0.0) {
+            return Err(bad("nearest entry unknown, failed, or at a bad distance"));
         }
-        Some(None) => Some(None),
-        None => None,
-    };
-    Ok(crate::learner::Pending {
-        id: p.id,
-        action,
-        origin: p.origin,
-        goal,
-        log_p: p.log_p,
-        candidates: p.candidates as usize,
-        nearest,
-        checks_lookup: p.checks_lookup,
-    })
+    }
+    Ok(())
 }
 
-/// The sense checks of one decoded entry (see the module docs).
-fn check_entry<const N: usize, const M: usize>(
+/// The sense checks of decoded entry `i` of a state with task dimension `n` and action
+/// dimension `m` (see the module docs): the lengths (`Decode`), then the values
+/// (`InvalidEntry`).
+fn check_entry(
     i: usize,
-    e: &Entry<N, M>,
-    learner: &Learner<N, M>,
+    e: &EntryView,
+    n: usize,
+    m: usize,
+    bounds: &ActionBounds,
+    region: &Region,
 ) -> Result<(), GfiError> {
+    if e.action.len() != m {
+        return Err(GfiError::Decode { reason: format!("entry {i}: action of the wrong length") });
+    }
+    if e.result.as_ref().is_some_and(|r| r.len() != n) {
+        return Err(GfiError::Decode { reason: format!("entry {i}: result of the wrong length") });
+    }
     let bad = |field, value, reason| GfiError::InvalidEntry { entry: i, field, value, reason };
     if let Some(&v) = e.action.iter().find(|v| !v.is_finite()) {
         return Err(bad("action", v, "must be finite"));
     }
-    let (lo, hi) = (learner.bounds.lower(), learner.bounds.upper());
-    if let Some(k) = (0..M).find(|&k| e.action[k] < lo[k] || e.action[k] > hi[k]) {
-        return Err(bad("action", e.action[k], "lies outside the action bounds"));
+    let outside = e
+        .action
+        .iter()
+        .zip(bounds.lower().iter().zip(bounds.upper()))
+        .find(|&(a, (lo, hi))| a < lo || a > hi);
+    if let Some((&a, _)) = outside {
+        return Err(bad("action", a, "lies outside the action bounds"));
     }
-    match e.result {
+    match &e.result {
         Some(r) => {
             if let Some(&v) = r.iter().find(|v| !v.is_finite()) {
                 return Err(bad("result", v, "must be finite"));
@@ -383,7 +635,7 @@ fn check_entry<const N: usize, const M: usize>(
             }
         }
     }
-    let in_range = e.result.is_some_and(|r| learner.config.region.contains(&r));
+    let in_range = e.result.as_ref().is_some_and(|r| region.contains(r));
     if e.in_range != in_range {
         return Err(bad("in_range", f64::from(u8::from(e.in_range)), "disagrees with the region"));
     }
@@ -441,10 +693,20 @@ mod tests {
         out
     }
 
+    /// The typed decoder's refusal of a crafted state, which the view shares.
     fn refused(edit: impl FnOnce(&mut Snapshot)) -> GfiError {
         let mut s = snapshot(&valid().to_bytes().unwrap());
         edit(&mut s);
-        Learner::<1, 3>::from_bytes(&frame(&s)).expect_err("a crafted state was loaded")
+        refused_alike(&frame(&s))
+    }
+
+    /// Both decoders refuse `bytes`, with the same error.
+    fn refused_alike(bytes: &[u8]) -> GfiError {
+        let e = Learner::<1, 3>::from_bytes(bytes).expect_err("a crafted state was loaded");
+        let v = StateView::from_bytes(bytes).expect_err("a crafted state was viewed");
+        // As text: an error may carry a NaN, which equals nothing.
+        assert_eq!(format!("{v:?}"), format!("{e:?}"), "the view checks as the learner does");
+        e
     }
 
     fn first_success(s: &Snapshot) -> usize {
@@ -456,6 +718,7 @@ mod tests {
         let bytes = valid().to_bytes().unwrap();
         assert_eq!(frame(&snapshot(&bytes)), bytes);
         assert!(Learner::<1, 3>::from_bytes(&bytes).is_ok());
+        assert!(StateView::from_bytes(&bytes).is_ok());
         // The fixture has a failed entry, so both branches of the entry check run.
         assert!(snapshot(&bytes).entries.iter().any(|e| e.result.is_none()));
         let h = peek_header(&bytes).unwrap();
@@ -549,7 +812,7 @@ mod tests {
         let refused_pending = |edit: &dyn Fn(&mut PendingRecord)| {
             let mut s = snapshot(&bytes);
             edit(s.pending.as_mut().unwrap());
-            Learner::<1, 3>::from_bytes(&frame(&s)).expect_err("a crafted proposal was loaded")
+            refused_alike(&frame(&s))
         };
         assert!(matches!(refused_pending(&|p| p.id += 1), GfiError::IterationMismatch { .. }));
         for e in [

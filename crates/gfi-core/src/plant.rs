@@ -37,6 +37,7 @@ pub struct ActionBounds {
 /// [`ActionBounds::new`], so that a bad bound gets a typed error naming it; postcard reports
 /// only that a custom check failed.)
 #[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub(crate) struct BoundsRecord {
     pub(crate) lower: Vec<f64>,
     pub(crate) upper: Vec<f64>,

@@ -16,6 +16,7 @@ use crate::table::Table;
 /// (effort_weight, error_weight · e / r) give the same decisions (tested exactly for powers of
 /// two).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Penalty {
     /// Weight of the Euclidean result error.
     pub error_weight: f64,
@@ -34,6 +35,31 @@ impl Penalty {
     #[inline]
     pub fn of(&self, effort: f64, error: f64) -> f64 {
         self.effort_weight * effort + self.error_weight * error
+    }
+
+    /// `InvalidConfig` unless `error_weight` is finite and ≥ 0 and `effort_weight` is finite
+    /// and positive (what the best-entry search's bounds assume; checked by
+    /// [`LearnerConfig::validate`] and [`crate::StateView::performance`]).
+    ///
+    /// [`LearnerConfig::validate`]: crate::LearnerConfig::validate
+    pub fn validate(&self) -> Result<(), GfiError> {
+        let w = self.error_weight;
+        if !(w.is_finite() && w >= 0.0) {
+            return Err(GfiError::InvalidConfig {
+                name: "error_weight",
+                value: w,
+                reason: "must be finite and >= 0",
+            });
+        }
+        let w = self.effort_weight;
+        if !(w.is_finite() && w > 0.0) {
+            return Err(GfiError::InvalidConfig {
+                name: "effort_weight",
+                value: w,
+                reason: "must be finite and > 0",
+            });
+        }
+        Ok(())
     }
 }
 
@@ -87,7 +113,8 @@ pub fn best_entry<const N: usize, const M: usize>(
     out.first().copied().ok_or(GfiError::EmptyTable)
 }
 
-fn check_goal<const N: usize>(goal: &[f64; N]) -> Result<(), GfiError> {
+/// `NonFinite` for a NaN or infinite goal component.
+fn check_goal(goal: &[f64]) -> Result<(), GfiError> {
     match goal.iter().position(|v| !v.is_finite()) {
         Some(index) => Err(GfiError::NonFinite { what: "goal", index, value: goal[index] }),
         None => Ok(()),
@@ -185,6 +212,24 @@ pub fn performance<const N: usize, const M: usize>(
     grid: &[[f64; N]],
     penalty: &Penalty,
 ) -> Result<Performance, GfiError> {
+    let mut out = Vec::with_capacity(1);
+    let entries = table.entries();
+    mean_best(grid, N, |g| {
+        best_entries(table, g, penalty, 1, &mut out);
+        out.first().map(|s| (*s, entries[s.index].effort))
+    })
+}
+
+/// The loop behind every best-entry performance ([`performance`] on a table,
+/// [`crate::StateView::performance`] on a state of any shape): each goal of `grid` is checked
+/// (`dim` components, all finite), `best` gives its lowest-penalty entry with that entry's
+/// effort (`None`: no successful entry, `EmptyTable`), and the penalties, errors and efforts
+/// are summed in grid order and divided by the grid's size.
+pub(crate) fn mean_best<G: AsRef<[f64]>>(
+    grid: &[G],
+    dim: usize,
+    mut best: impl FnMut(&G) -> Option<(Scored, f64)>,
+) -> Result<Performance, GfiError> {
     if grid.is_empty() {
         return Err(GfiError::InvalidConfig {
             name: "grid size",
@@ -192,19 +237,53 @@ pub fn performance<const N: usize, const M: usize>(
             reason: "must be >= 1",
         });
     }
-    let mut out = Vec::with_capacity(1);
     let (mut p, mut e, mut f) = (0.0, 0.0, 0.0);
-    let entries = table.entries();
     for g in grid {
-        check_goal(g)?;
-        best_entries(table, g, penalty, 1, &mut out);
-        let s = out.first().ok_or(GfiError::EmptyTable)?;
+        let goal = g.as_ref();
+        if goal.len() != dim {
+            return Err(GfiError::DimensionMismatch {
+                what: "goal",
+                expected: dim,
+                got: goal.len(),
+            });
+        }
+        check_goal(goal)?;
+        let (s, effort) = best(g).ok_or(GfiError::EmptyTable)?;
         p += s.penalty;
         e += s.error;
-        f += entries[s.index].effort;
+        f += effort;
     }
     let n = grid.len() as f64;
     Ok(Performance { penalty: p / n, error: e / n, effort: f / n })
+}
+
+/// The successful entry of least penalty for `goal` among `entries` (effort and result of
+/// each, in entry order; `None` results are failures), by a scan: the answer
+/// [`best_entries`] gives with `size` 1, to the bit, for goals and results of any length. The
+/// penalty is [`Penalty::of`] the effort and the Euclidean distance summed in component order
+/// (the index's key, formed in the same operations), and ties go to the lower index (the
+/// index's order). A result whose length is not the goal's is skipped. O(entries).
+pub(crate) fn least_penalty_scan<'e>(
+    entries: impl IntoIterator<Item = (f64, Option<&'e [f64]>)>,
+    goal: &[f64],
+    penalty: &Penalty,
+) -> Option<Scored> {
+    let mut best: Option<Scored> = None;
+    for (index, (effort, result)) in entries.into_iter().enumerate() {
+        let Some(r) = result.filter(|r| r.len() == goal.len()) else { continue };
+        let mut d2 = 0.0;
+        for (x, q) in r.iter().zip(goal) {
+            let d = x - q;
+            d2 += d * d;
+        }
+        let error = d2.sqrt();
+        let key = penalty.of(effort, error);
+        // Entries come in index order, so only a strictly smaller key replaces the best.
+        if best.is_none_or(|b| key.total_cmp(&b.penalty).is_lt()) {
+            best = Some(Scored { index, penalty: key, error });
+        }
+    }
+    best
 }
 
 /// An evenly spaced grid over `region` with `counts[k]` points along dimension k (ends
@@ -215,7 +294,47 @@ pub fn grid<const N: usize>(
     region: &Region,
     counts: [usize; N],
 ) -> Result<Vec<[f64; N]>, GfiError> {
-    region.validate(N)?;
+    let total = grid_size(region, &counts)?;
+    let mut out = Vec::new();
+    out.try_reserve_exact(total).map_err(|_| grid_memory(total))?;
+    for flat in 0..total {
+        let mut g = [0.0; N];
+        grid_point(region, &counts, flat, &mut g);
+        out.push(g);
+    }
+    Ok(out)
+}
+
+/// [`grid`] for a task dimension known only at run time (`counts.len()`, which the region
+/// must have): the same goals in the same order, each a `Vec`.
+pub fn grid_of(region: &Region, counts: &[usize]) -> Result<Vec<Vec<f64>>, GfiError> {
+    let total = grid_size(region, counts)?;
+    let mut out = Vec::new();
+    out.try_reserve_exact(total).map_err(|_| grid_memory(total))?;
+    for flat in 0..total {
+        let mut g = Vec::new();
+        g.try_reserve_exact(counts.len()).map_err(|_| grid_memory(total))?;
+        g.resize(counts.len(), 0.0);
+        grid_point(region, counts, flat, &mut g);
+        out.push(g);
+    }
+    Ok(out)
+}
+
+/// `TooLarge` for a grid of `total` goals whose memory cannot be had.
+fn grid_memory(total: usize) -> GfiError {
+    GfiError::TooLarge {
+        what: "memory for the grid",
+        requested: total as u128,
+        limit: crate::limits::MAX_GRID_POINTS as u128,
+    }
+}
+
+/// The number of goals of a grid with `counts` over `region`, checked: the region valid in
+/// `counts.len()` dimensions, every count ≥ 1, the product within
+/// [`crate::limits::MAX_GRID_POINTS`].
+fn grid_size(region: &Region, counts: &[usize]) -> Result<usize, GfiError> {
+    region.validate(counts.len())?;
     if let Some(k) = counts.iter().position(|&c| c == 0) {
         return Err(GfiError::InvalidConfig {
             name: "grid count",
@@ -229,28 +348,19 @@ pub fn grid<const N: usize>(
         let requested = counts.iter().fold(1u128, |acc, &c| acc.saturating_mul(c as u128));
         return Err(GfiError::TooLarge { what: "grid size", requested, limit: limit as u128 });
     };
-    let mut out = Vec::new();
-    out.try_reserve_exact(total).map_err(|_| GfiError::TooLarge {
-        what: "memory for the grid",
-        requested: total as u128,
-        limit: limit as u128,
-    })?;
-    for flat in 0..total {
-        let mut rem = flat;
-        let mut g = [0.0; N];
-        for k in (0..N).rev() {
-            let i = rem % counts[k];
-            rem /= counts[k];
-            let (lo, hi) = (region.lower[k], region.upper[k]);
-            g[k] = if counts[k] == 1 {
-                lo
-            } else {
-                lo + (hi - lo) * i as f64 / (counts[k] - 1) as f64
-            };
-        }
-        out.push(g);
+    Ok(total)
+}
+
+/// Goal number `flat` of the grid (last dimension fastest) into `g`, for counts and a region
+/// checked by [`grid_size`] and `g` of their length.
+fn grid_point(region: &Region, counts: &[usize], flat: usize, g: &mut [f64]) {
+    let mut rem = flat;
+    for (k, (x, &c)) in g.iter_mut().zip(counts).enumerate().rev() {
+        let i = rem % c;
+        rem /= c;
+        let (lo, hi) = (region.lower[k], region.upper[k]);
+        *x = if c == 1 { lo } else { lo + (hi - lo) * i as f64 / (c - 1) as f64 };
     }
-    Ok(out)
 }
 
 /// An operation-mode answer by bracketing: the convex combination of the best entry for the

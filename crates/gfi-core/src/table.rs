@@ -9,6 +9,7 @@ use crate::index::{KdForest, SearchScratch};
 /// How the nearest stored action is searched (for the probability-of-success screen and the
 /// sensitivity estimates).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum ActionSearch {
     /// The exact nearest entry (the lower index among equally near ones). In 12–18 dimensions
     /// its cost grows with the table faster than logarithmically.

@@ -7,7 +7,7 @@ mod common;
 use common::Linear;
 use gfi_core::{
     FORMAT_VERSION, GfiConfig, GfiError, GoalChoice, Learner, LearnerConfig, MAGIC, Method,
-    MooreConfig, Plant, Region, RfiConfig,
+    MooreConfig, Plant, Region, RfiConfig, StateView,
 };
 
 fn fresh(method: Method) -> (Learner<1, 12>, Linear<1, 12>) {
@@ -83,13 +83,23 @@ fn damaged_bytes_are_rejected_with_typed_errors() {
         Learner::<1, 12>::from_bytes(&future).unwrap_err(),
         GfiError::UnsupportedVersion { found: FORMAT_VERSION + 1, supported: FORMAT_VERSION }
     );
-    // The previous version (its payload lacks this version's fields) is refused, not misread.
-    let mut past = good.clone();
-    past[8..12].copy_from_slice(&(FORMAT_VERSION - 1).to_le_bytes());
-    assert_eq!(
-        Learner::<1, 12>::from_bytes(&past).unwrap_err(),
-        GfiError::UnsupportedVersion { found: FORMAT_VERSION - 1, supported: FORMAT_VERSION }
-    );
+    // The previous version is refused, not misread: a genuine version-6 file, whose payload
+    // is this one's without the metadata that version 7 appended (here `None`, one zero byte),
+    // framed with its own length and checksum.
+    assert_eq!(FORMAT_VERSION, 7);
+    let payload = &good[20..good.len() - 4];
+    assert_eq!(payload.last(), Some(&0), "the metadata (None) closes the payload");
+    let v6 = &payload[..payload.len() - 1];
+    let mut past = Vec::new();
+    past.extend_from_slice(&MAGIC);
+    past.extend_from_slice(&6u32.to_le_bytes());
+    past.extend_from_slice(&(v6.len() as u64).to_le_bytes());
+    past.extend_from_slice(v6);
+    let crc = crc32fast::hash(&past);
+    past.extend_from_slice(&crc.to_le_bytes());
+    let refusal = GfiError::UnsupportedVersion { found: 6, supported: FORMAT_VERSION };
+    assert_eq!(Learner::<1, 12>::from_bytes(&past).unwrap_err(), refusal);
+    assert_eq!(StateView::from_bytes(&past).unwrap_err(), refusal);
     // Foreign bytes.
     assert_eq!(
         Learner::<1, 12>::from_bytes(b"not a learner at all").unwrap_err(),

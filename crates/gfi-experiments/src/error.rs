@@ -25,13 +25,17 @@ pub enum ExperimentError {
     /// The flexible thrower failed (a bad configuration, or a model that cannot be built).
     #[error(transparent)]
     Flex(#[from] thrower_flex::FlexError),
-    /// An experiment setting is out of range.
-    #[error("invalid experiment setting {name} = {value}")]
+    /// An experiment setting is out of range: `name` is the setting that is wrong (a range
+    /// of its own is checked before any relation to another setting), `reason` says why, with
+    /// the other setting's name and value where two settings constrain each other.
+    #[error("invalid experiment setting {name} = {value}: {reason}")]
     InvalidConfig {
-        /// Setting.
+        /// Setting (a nested one as `parent.field`).
         name: &'static str,
-        /// Value.
+        /// Its value (a list's length where the list's length is wrong).
         value: f64,
+        /// What is accepted, and the other setting's value where the bound comes from one.
+        reason: String,
     },
     /// A command-line setting is out of range.
     #[error("invalid {name} = {value}: {reason}")]
@@ -49,10 +53,53 @@ pub enum ExperimentError {
         /// The file.
         path: PathBuf,
     },
+    /// A path that `--force` may not replace: not a regular file (a device, a FIFO, a socket,
+    /// a directory or a symbolic link).
+    #[error("{path} is {kind}, not {wanted}: gfi replaces only {wanted} it could have written")]
+    NotRegularFile {
+        /// The path.
+        path: PathBuf,
+        /// What it is ("a character device", …).
+        kind: &'static str,
+        /// What gfi would replace there ("a regular file", "a directory").
+        wanted: &'static str,
+    },
+    /// An output directory that is neither empty nor marked as one gfi wrote.
+    #[error(
+        "{path} exists and is not a result directory of gfi (it has files and no {marker} \
+         marker): gfi will not write into it, even with --force; choose another --out"
+    )]
+    ForeignDirectory {
+        /// The directory.
+        path: PathBuf,
+        /// The marker's file name.
+        marker: &'static str,
+    },
+    /// Another process owns the run directory or state file.
+    #[error("{dir} is in use by another gfi process{}: one run owns it at a time", owner(*.pid))]
+    RunLocked {
+        /// The directory or state file.
+        dir: PathBuf,
+        /// The owner's PID, as its lock file says.
+        pid: Option<u32>,
+    },
+    /// What a command was asked to resume does not match what the state holds.
+    #[error("{what} differs from the state's: the state has {stored}, this run {given}{hint}")]
+    StateMismatch {
+        /// What differs ("the learner", "the plant's hello").
+        what: &'static str,
+        /// What the state holds.
+        stored: String,
+        /// What was given.
+        given: String,
+        /// How to go on (begins with "; " when present).
+        hint: String,
+    },
     /// A saved state holds a learner of a shape no task of this tool has.
     #[error(
         "the state holds a learner with {task_dim}-d results and {action_dim}-d actions; \
-         this tool knows 1-d/12-d (the 1-d tasks) and 2-d/18-d (the 2-d task)"
+         resume goes on only with the rigid tasks (1-d/12-d and 2-d/18-d) \
+         (evaluate and inspect read a state of any shape)"
     )]
     UnsupportedShape {
         /// Task dimension in the file.
@@ -80,8 +127,9 @@ pub enum ExperimentError {
         /// Its exit status, as far as known.
         status: String,
     },
-    /// The plant did not answer within the per-trial timeout (it was killed).
-    #[error("the plant did not answer trial {id:?} within {seconds} s (killed)")]
+    /// The plant did not say its hello within the hello timeout, or did not answer a trial
+    /// within the trial timeout (it was killed).
+    #[error("the plant did not {} within {seconds} s (killed)", waited_for(*.id))]
     PlantTimeout {
         /// The trial's id (`None`: the hello).
         id: Option<u64>,
@@ -118,4 +166,17 @@ pub enum ExperimentError {
     /// A results file could not be encoded or decoded.
     #[error("results JSON: {0}")]
     Json(String),
+}
+
+/// What a plant was waited for: "say its hello" or "answer trial 5".
+fn waited_for(id: Option<u64>) -> String {
+    match id {
+        None => "say its hello".to_owned(),
+        Some(id) => format!("answer trial {id}"),
+    }
+}
+
+/// " (PID 123)" or nothing.
+fn owner(pid: Option<u32>) -> String {
+    pid.map(|p| format!(" (PID {p})")).unwrap_or_default()
 }

@@ -13,17 +13,23 @@
 //! - [`sim2real`]: the paper's §4.3, learning on a "real" plant in another process with
 //!   mental practice on a calibrated crude model, against learning on it alone.
 //! - [`protocol`]: plants in other processes, speaking JSON lines (`docs/plant-protocol.md`).
-//! - [`persist`]: crash-safe files for learner checkpoints.
+//! - [`persist`]: crash-safe files for learner checkpoints, and the rules for replacing them.
+//! - [`lock`]: one owner per run directory (an OS lock).
+//! - [`process`]: the plants' processes: groups of their own, ended with gfi.
+//! - [`state`]: what any tool reads from any state (the stored hello, inspect, evaluate).
 
 mod error;
+pub mod lock;
 pub mod persist;
 pub mod plots;
+pub mod process;
 pub mod protocol;
 pub mod puma;
 pub mod report;
 pub mod runner;
 pub mod sim2real;
 pub mod single;
+pub mod state;
 pub mod table2;
 
 pub use error::ExperimentError;

@@ -16,6 +16,7 @@ use std::path::{Path, PathBuf};
 use gfi_core::Learner;
 
 use crate::error::ExperimentError;
+use crate::lock::RunLock;
 
 pub(crate) fn io<'a>(
     op: &'static str,
@@ -125,6 +126,117 @@ pub fn prepare_output_dir(dir: &Path) -> Result<Vec<PathBuf>, ExperimentError> {
     written?;
     removed_probe?;
     Ok(removed)
+}
+
+/// The file that marks a directory as one gfi wrote its results into.
+pub const OUTPUT_MARKER: &str = ".gfi-output";
+
+/// What the file type of `meta` is, in words.
+fn kind_of(meta: &fs::Metadata) -> &'static str {
+    use std::os::unix::fs::FileTypeExt;
+    let t = meta.file_type();
+    if t.is_symlink() {
+        "a symbolic link"
+    } else if t.is_dir() {
+        "a directory"
+    } else if t.is_char_device() {
+        "a character device"
+    } else if t.is_block_device() {
+        "a block device"
+    } else if t.is_fifo() {
+        "a FIFO"
+    } else if t.is_socket() {
+        "a socket"
+    } else if t.is_file() {
+        "a regular file"
+    } else {
+        "not a regular file"
+    }
+}
+
+/// Whether a file of gfi's may be written at `path`: nothing there, or a regular file when
+/// `force` is given. A device, FIFO, socket, directory or symbolic link is never replaced (a
+/// symbolic link is not followed either: the rename would replace the link, not its target),
+/// whether or not `force` is given; an existing regular file without `force` is
+/// [`ExperimentError::WouldOverwrite`].
+pub fn check_replaceable(path: &Path, force: bool) -> Result<(), ExperimentError> {
+    match fs::symlink_metadata(path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(io("inspect", path)(e)),
+        Ok(meta) if !meta.file_type().is_file() => Err(ExperimentError::NotRegularFile {
+            path: path.to_path_buf(),
+            kind: kind_of(&meta),
+            wanted: "a regular file",
+        }),
+        Ok(_) if !force => Err(ExperimentError::WouldOverwrite { path: path.to_path_buf() }),
+        Ok(_) => Ok(()),
+    }
+}
+
+/// Makes `dir` ready to receive an experiment's results, by the one rule of every command:
+/// a directory that does not exist is created; an empty one is taken; one that gfi wrote
+/// earlier (it holds [`OUTPUT_MARKER`]) is replaced only with `force`
+/// ([`ExperimentError::WouldOverwrite`] without); one with other files is never written into
+/// ([`ExperimentError::ForeignDirectory`]); a path that is not a directory (a file, a device, a
+/// symbolic link) is refused. The directory's [`RunLock`] is taken (so two commands never write
+/// one directory at once) and the checks are made again under it; then the marker is written
+/// (naming `what` wrote it) and the directory is prepared as [`prepare_output_dir`] does.
+/// Nothing in an existing directory is changed before every check has passed. Returns the lock
+/// (hold it until the results are written) and the stale temporaries removed.
+pub fn prepare_result_dir(
+    dir: &Path,
+    force: bool,
+    what: &str,
+) -> Result<(RunLock, Vec<PathBuf>), ExperimentError> {
+    check_result_dir(dir, force)?;
+    fs::create_dir_all(dir).map_err(io("create directory", dir))?;
+    let lock = RunLock::acquire(dir)?;
+    check_result_dir(dir, force)?;
+    let removed = prepare_output_dir(dir)?;
+    write_atomic(
+        &dir.join(OUTPUT_MARKER),
+        format!("results of {what}, written by gfi\n").as_bytes(),
+    )?;
+    Ok((lock, removed))
+}
+
+/// The checks of [`prepare_result_dir`], which change nothing.
+fn check_result_dir(dir: &Path, force: bool) -> Result<(), ExperimentError> {
+    match fs::symlink_metadata(dir) {
+        // Not there (or not reachable: creating it will say why).
+        Err(_) => Ok(()),
+        Ok(meta) if !meta.file_type().is_dir() => Err(ExperimentError::NotRegularFile {
+            path: dir.to_path_buf(),
+            kind: kind_of(&meta),
+            wanted: "a directory",
+        }),
+        Ok(_) => {
+            let marked = fs::symlink_metadata(dir.join(OUTPUT_MARKER))
+                .is_ok_and(|m| m.file_type().is_file());
+            if marked && !force {
+                Err(ExperimentError::WouldOverwrite { path: dir.to_path_buf() })
+            } else if !marked && !only_gfi_files(dir)? {
+                Err(ExperimentError::ForeignDirectory {
+                    path: dir.to_path_buf(),
+                    marker: OUTPUT_MARKER,
+                })
+            } else {
+                Ok(())
+            }
+        }
+    }
+}
+
+/// Whether `dir` holds nothing but gfi's own bookkeeping (its lock file, stale temporaries).
+fn only_gfi_files(dir: &Path) -> Result<bool, ExperimentError> {
+    for entry in fs::read_dir(dir).map_err(io("read directory", dir))? {
+        let name = entry.map_err(io("read directory", dir))?.file_name();
+        let name = name.to_string_lossy();
+        if name != crate::lock::LOCK_FILE && !name.contains(TMP_MARK) {
+            return Ok(false);
+        }
+    }
+    Ok(true)
 }
 
 /// Saves a learner's whole state to `path` atomically.

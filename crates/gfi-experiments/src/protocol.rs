@@ -44,6 +44,52 @@ pub const PROTOCOL_VERSION: u32 = 1;
 /// Longest line accepted from a plant (bytes); longer is garbage.
 const MAX_LINE: usize = 1 << 20;
 
+/// How long gfi waits for a plant: for its hello (a plant may calibrate, home its axes or find
+/// its cameras before it speaks) and for each trial's answer.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantTimeouts {
+    /// For the hello, from the start of the process.
+    pub hello: Duration,
+    /// For each trial's answer, from the moment the trial is sent.
+    pub trial: Duration,
+}
+
+impl PlantTimeouts {
+    /// The default hello timeout: 5 minutes.
+    pub const DEFAULT_HELLO: Duration = Duration::from_secs(300);
+    /// The default trial timeout: 30 s.
+    pub const DEFAULT_TRIAL: Duration = Duration::from_secs(30);
+    /// The longest timeout accepted (about 11.6 days).
+    pub const MAX_SECONDS: f64 = 1e6;
+
+    /// Timeouts from seconds, each finite, positive and at most [`Self::MAX_SECONDS`].
+    pub fn from_secs(hello: f64, trial: f64) -> Result<Self, ExperimentError> {
+        let check = |name: &'static str, v: f64| {
+            if v.is_finite() && v > 0.0 && v <= Self::MAX_SECONDS {
+                Ok(Duration::from_secs_f64(v))
+            } else {
+                Err(ExperimentError::InvalidSetting {
+                    name,
+                    value: v.to_string(),
+                    reason: format!("must be a number of seconds in (0, {}]", Self::MAX_SECONDS),
+                })
+            }
+        };
+        Ok(Self { hello: check("hello-timeout", hello)?, trial: check("timeout", trial)? })
+    }
+
+    /// The default hello timeout and `trial` for each answer.
+    pub fn trial(trial: Duration) -> Self {
+        Self { hello: Self::DEFAULT_HELLO, trial }
+    }
+}
+
+impl Default for PlantTimeouts {
+    fn default() -> Self {
+        Self { hello: Self::DEFAULT_HELLO, trial: Self::DEFAULT_TRIAL }
+    }
+}
+
 /// Units of the plant's quantities, as the hello states them (free text, for the reports).
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, Default)]
 pub struct Units {
@@ -120,7 +166,7 @@ pub struct RawPlant {
     child: Child,
     stdin: Option<ChildStdin>,
     lines: Receiver<Line>,
-    timeout: Duration,
+    timeouts: PlantTimeouts,
     closed: bool,
     hello: Hello,
 }
@@ -132,23 +178,22 @@ impl std::fmt::Debug for RawPlant {
 }
 
 impl RawPlant {
-    /// Starts `program` with `args` and reads its hello within `timeout` (also the per-trial
-    /// timeout later), checking only that it is a hello of this protocol version.
+    /// Starts `program` with `args` (as a process group of its own, ended with it: see
+    /// [`crate::process`]) and reads its hello within `timeouts.hello`, checking only that it
+    /// is a hello of this protocol version. Trials wait `timeouts.trial` for their answers.
     pub fn spawn(
         program: &str,
         args: &[String],
-        timeout: Duration,
+        timeouts: PlantTimeouts,
     ) -> Result<Self, ExperimentError> {
-        let mut child = Command::new(program)
-            .args(args)
-            .stdin(Stdio::piped())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .map_err(|source| ExperimentError::PlantStart {
-                program: program.to_owned(),
-                source,
-            })?;
+        let mut command = Command::new(program);
+        command.args(args).stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::inherit());
+        crate::process::own(&mut command);
+        let mut child = command.spawn().map_err(|source| ExperimentError::PlantStart {
+            program: program.to_owned(),
+            source,
+        })?;
+        crate::process::register(&child);
         let stdin = child.stdin.take();
         let stdout = child.stdout.take();
         let (tx, rx) = mpsc::channel();
@@ -180,7 +225,7 @@ impl RawPlant {
             child,
             stdin,
             lines: rx,
-            timeout,
+            timeouts,
             closed: false,
             hello: Hello {
                 protocol: 0,
@@ -214,11 +259,24 @@ impl RawPlant {
         &self.hello
     }
 
+    /// The timeouts in force.
+    pub fn timeouts(&self) -> PlantTimeouts {
+        self.timeouts
+    }
+
+    /// Changes the timeout for the answers of the trials sent from now on.
+    pub fn set_trial_timeout(&mut self, trial: Duration) {
+        self.timeouts.trial = trial;
+    }
+
+    /// Reads a line: the hello (`id` None) within the hello timeout, trial `id`'s answer within
+    /// the trial timeout.
     fn read_line(&mut self, id: Option<u64>) -> Result<String, ExperimentError> {
         if self.closed {
             return Err(self.exited());
         }
-        match self.lines.recv_timeout(self.timeout) {
+        let timeout = if id.is_some() { self.timeouts.trial } else { self.timeouts.hello };
+        match self.lines.recv_timeout(timeout) {
             Ok(Line::Text(t)) => Ok(t),
             Ok(Line::TooLong) => {
                 self.kill();
@@ -230,7 +288,7 @@ impl RawPlant {
             }
             Err(RecvTimeoutError::Timeout) => {
                 self.kill();
-                Err(ExperimentError::PlantTimeout { id, seconds: self.timeout.as_secs_f64() })
+                Err(ExperimentError::PlantTimeout { id, seconds: timeout.as_secs_f64() })
             }
         }
     }
@@ -249,8 +307,7 @@ impl RawPlant {
     }
 
     fn kill(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
+        crate::process::kill(&mut self.child);
         self.closed = true;
     }
 
@@ -273,15 +330,9 @@ impl Drop for RawPlant {
             let _ = writeln!(w, "{{\"shutdown\": true}}");
             let _ = w.flush();
         }
-        // A polite plant exits on the shutdown line or on the end of its input.
-        for _ in 0..50 {
-            if matches!(self.child.try_wait(), Ok(Some(_))) {
-                return;
-            }
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        let _ = self.child.kill();
-        let _ = self.child.wait();
+        // A polite plant exits on the shutdown line or on the end of its input (the pipe closes
+        // here); one that does not is ended with its whole process group after a grace period.
+        crate::process::end(&mut self.child, crate::process::GRACE);
     }
 }
 
@@ -307,14 +358,19 @@ fn garbage(line: &str, reason: impl std::fmt::Display) -> ExperimentError {
 }
 
 impl<const N: usize, const M: usize> ProtocolPlant<N, M> {
-    /// Starts `program` with `args`, reads its hello (within `timeout`, also the per-trial
-    /// timeout) and checks it (see [`ProtocolPlant::from_raw`]).
+    /// Starts `program` with `args`, reads its hello (within `timeouts.hello`) and checks it
+    /// (see [`ProtocolPlant::from_raw`]).
     pub fn spawn(
         program: &str,
         args: &[String],
-        timeout: Duration,
+        timeouts: PlantTimeouts,
     ) -> Result<Self, ExperimentError> {
-        Self::from_raw(RawPlant::spawn(program, args, timeout)?)
+        Self::from_raw(RawPlant::spawn(program, args, timeouts)?)
+    }
+
+    /// Changes the timeout for the answers of the trials sent from now on.
+    pub fn set_trial_timeout(&mut self, trial: Duration) {
+        self.raw.set_trial_timeout(trial);
     }
 
     /// Matches a started plant to this shape: N and M, valid bounds, seeds of the right length
@@ -509,16 +565,21 @@ pub struct PlantRun {
     pub trials: u64,
     /// The state file (resumed from when it exists, unless `fresh`).
     pub state: std::path::PathBuf,
-    /// Which learner.
-    pub learner: crate::single::LearnerKind,
-    /// Master seed.
+    /// Which learner: for a new run (`None`: ours, `gfi`); when resuming, it must be the
+    /// state's (`None`: whatever the state holds).
+    pub learner: Option<crate::single::LearnerKind>,
+    /// Master seed (new runs only).
     pub seed: u64,
-    /// Per-trial timeout.
-    pub timeout: Duration,
+    /// How long to wait for the hello and for each answer.
+    pub timeouts: PlantTimeouts,
     /// Uniform random seeds when the plant offers no teacher actions.
     pub random_seeds: usize,
-    /// Start over even if the state file exists.
+    /// Start over even if the state file exists (a regular file; nothing else is replaced).
     pub fresh: bool,
+    /// Resume although the plant's hello differs from the one stored in the state (a changed
+    /// robot setup: another name, units, seeds or goal region). The shape and the action box
+    /// must still be the state's.
+    pub accept_new_plant: bool,
 }
 
 /// What `gfi plant` reports.
@@ -533,91 +594,167 @@ pub struct PlantSummary {
     /// Performance over an evenly spaced grid of the goal region (best-entry lookup, the
     /// default penalty, in the plant's units).
     pub performance: gfi_core::Performance,
+    /// The PID of a killed earlier run whose lock was found (and taken over).
+    pub stale_lock: Option<u32>,
+    /// The hello fields that differ from the stored hello (accepted with `accept_new_plant`).
+    pub new_plant: Vec<String>,
 }
 
 /// The shapes (task dimension, action dimension) `gfi plant` can learn.
 pub const SHAPES: [(usize, usize); 9] =
     [(1, 2), (1, 3), (1, 4), (1, 6), (1, 12), (2, 4), (2, 6), (2, 12), (2, 18)];
 
+/// The top-level fields of two hellos that differ.
+fn hello_differences(stored: &Hello, now: &Hello) -> Vec<String> {
+    let (Ok(serde_json::Value::Object(a)), Ok(serde_json::Value::Object(b))) =
+        (serde_json::to_value(stored), serde_json::to_value(now))
+    else {
+        return vec!["(unreadable)".into()];
+    };
+    let mut keys: Vec<&String> = a.keys().chain(b.keys()).collect();
+    keys.sort();
+    keys.dedup();
+    keys.into_iter().filter(|k| a.get(*k) != b.get(*k)).cloned().collect()
+}
+
 fn run_shaped<const N: usize, const M: usize>(
     raw: RawPlant,
     run: &PlantRun,
+    stored: Option<&crate::state::StateInfo>,
+    stale_lock: Option<u32>,
 ) -> Result<PlantSummary, ExperimentError> {
     use crate::single::LearnerKind;
     use gfi_core::{GfiConfig, GoalChoice, LearnerConfig, Method, MooreConfig, RfiConfig};
     let mut plant = ProtocolPlant::<N, M>::from_raw(raw)?;
-    let region = plant.goal_region().ok_or_else(|| ExperimentError::PlantHello {
-        reason: "the hello names no goal region (goal_lower, goal_upper)".into(),
-    })?;
-    let resumed = !run.fresh && run.state.exists();
-    let mut learner = if resumed {
-        let l = crate::persist::load_learner::<N, M>(&run.state)?;
+    let hello = plant.hello().clone();
+    let resumed = stored.is_some();
+    let mut new_plant = Vec::new();
+    let mut learner = if let Some(info) = stored {
+        let mut l = crate::persist::load_learner::<N, M>(&run.state)?;
         if l.bounds() != &plant.bounds() {
-            return Err(ExperimentError::PlantHello {
-                reason: format!(
-                    "its action bounds differ from the state's in {}",
-                    run.state.display()
-                ),
+            return Err(ExperimentError::StateMismatch {
+                what: "the plant's action box",
+                stored: format!("{:?} .. {:?}", l.bounds().lower(), l.bounds().upper()),
+                given: format!("{:?} .. {:?}", hello.action_lower, hello.action_upper),
+                hint: "; a learner's action box cannot change: start a new run (another --out)"
+                    .into(),
             });
+        }
+        new_plant = match &info.hello {
+            Some(h) => hello_differences(h, &hello),
+            None => vec!["(no hello stored)".into()],
+        };
+        if !new_plant.is_empty() {
+            if !run.accept_new_plant {
+                return Err(ExperimentError::StateMismatch {
+                    what: "the plant's hello",
+                    stored: info.hello.as_ref().map_or_else(
+                        || format!("none (written by gfi {})", info.command),
+                        |h| format!("the plant `{}`", h.name),
+                    ),
+                    given: format!("`{}`, differing in {}", hello.name, new_plant.join(", ")),
+                    hint: "; pass --accept-new-plant if the robot setup changed on purpose".into(),
+                });
+            }
+            let info = crate::state::StateInfo { hello: Some(hello.clone()), ..info.clone() };
+            l.set_metadata(Some(info.to_metadata()?))?;
         }
         l
     } else {
-        let method = match run.learner {
+        let kind = run.learner.unwrap_or(LearnerKind::Gfi);
+        let region = plant.goal_region().ok_or_else(|| ExperimentError::PlantHello {
+            reason: "the hello names no goal region (goal_lower, goal_upper)".into(),
+        })?;
+        let method = match kind {
             LearnerKind::Gfi => Method::Gfi(GfiConfig::default()),
             LearnerKind::GfiPaper | LearnerKind::GfiPaperAre => Method::Gfi(GfiConfig::paper()),
             LearnerKind::Rfi => Method::Rfi(RfiConfig::from_bounds(&plant.bounds())),
             LearnerKind::Moore => Method::Moore(MooreConfig::default()),
         };
-        let mut cfg = LearnerConfig::new(method, region.clone(), run.seed);
-        if run.learner == LearnerKind::GfiPaperAre {
+        let mut cfg = LearnerConfig::new(method, region, run.seed);
+        if kind == LearnerKind::GfiPaperAre {
             cfg.goal = GoalChoice::Frontier { axis: 0, step_fraction: 0.05 };
         }
-        Learner::<N, M>::new(cfg, plant.bounds())?
+        let mut l = Learner::<N, M>::new(cfg, plant.bounds())?;
+        let info = crate::state::StateInfo {
+            command: "plant".into(),
+            learner: kind.name().into(),
+            task: None,
+            hello: Some(hello.clone()),
+        };
+        l.set_metadata(Some(info.to_metadata()?))?;
+        l
     };
-    let dir = crate::single::parent_dir(&run.state);
-    crate::persist::prepare_output_dir(&dir)?;
     seed(&mut learner, &mut plant, run.random_seeds, &run.state)?;
     drive(&mut learner, &mut plant, run.trials, &run.state)?;
+    let region = learner.config().region.clone();
     let counts: [usize; N] = std::array::from_fn(|k| if N == 1 { 101 } else { [26, 13][k.min(1)] });
     let grid = gfi_core::query::grid(&region, counts)?;
     let performance =
         gfi_core::query::performance(learner.table(), &grid, &gfi_core::Penalty::default())?;
     Ok(PlantSummary {
-        name: plant.hello().name.clone(),
+        name: hello.name,
         iterations: learner.iteration(),
         resumed,
         performance,
+        stale_lock,
+        new_plant,
     })
 }
 
-/// `gfi plant`: starts the plant, matches its shape, and learns on it (resuming the state
-/// file if it exists), checkpointing after every trial.
+/// `gfi plant`: takes the run directory's lock, checks a state to resume against the request
+/// (the learner, the number of trials) before the plant is started, starts the plant, matches
+/// its shape and its hello against the stored one, and learns on it, checkpointing after every
+/// trial.
 pub fn run(run: &PlantRun) -> Result<PlantSummary, ExperimentError> {
     if run.trials > gfi_core::limits::MAX_ENTRIES as u64 {
         return Err(ExperimentError::InvalidSetting {
             name: "trials",
             value: run.trials.to_string(),
-            reason: "beyond a table's size limit".into(),
+            reason: format!(
+                "must be at most {} (a table's size limit)",
+                gfi_core::limits::MAX_ENTRIES
+            ),
         });
     }
-    if run.timeout.is_zero() {
+    if run.timeouts.hello.is_zero() || run.timeouts.trial.is_zero() {
         return Err(ExperimentError::InvalidSetting {
             name: "timeout",
-            value: format!("{:?}", run.timeout),
+            value: format!("{} s", run.timeouts.hello.min(run.timeouts.trial).as_secs_f64()),
             reason: "must be positive".into(),
         });
     }
-    let raw = RawPlant::spawn(&run.program, &run.args, run.timeout)?;
+    if run.fresh {
+        crate::persist::check_replaceable(&run.state, true)?;
+    }
+    let dir = crate::single::parent_dir(&run.state);
+    crate::persist::prepare_output_dir(&dir)?;
+    let lock = crate::lock::RunLock::acquire(&dir)?;
+    let exists = std::fs::symlink_metadata(&run.state).is_ok();
+    let stored = if exists && !run.fresh {
+        crate::persist::check_replaceable(&run.state, true)?;
+        let view = crate::state::read_view(&run.state)?;
+        let info = crate::state::StateInfo::of(&view)?;
+        crate::state::check_resume(&view, info.as_ref(), run.learner, run.trials)?;
+        Some(info.unwrap_or_else(|| crate::state::StateInfo::unknown(&view)))
+    } else {
+        None
+    };
+    let raw = RawPlant::spawn(&run.program, &run.args, run.timeouts)?;
     let shape = (raw.hello().task_dim, raw.hello().action_dim);
+    let stale = lock.stale_pid();
     macro_rules! dispatch {
         ($(($n:literal, $m:literal)),*) => {
             match shape {
-                $(($n, $m) => run_shaped::<$n, $m>(raw, run),)*
+                $(($n, $m) => run_shaped::<$n, $m>(raw, run, stored.as_ref(), stale),)*
                 (n, m) => Err(ExperimentError::PlantHello {
                     reason: format!("a {n}-d task with {m}-d actions; gfi plant learns {SHAPES:?}"),
                 }),
             }
         };
     }
-    dispatch!((1, 2), (1, 3), (1, 4), (1, 6), (1, 12), (2, 4), (2, 6), (2, 12), (2, 18))
+    let summary =
+        dispatch!((1, 2), (1, 3), (1, 4), (1, 6), (1, 12), (2, 4), (2, 6), (2, 12), (2, 18));
+    drop(lock);
+    summary
 }

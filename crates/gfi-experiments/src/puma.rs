@@ -82,6 +82,7 @@ pub const PAPER: PaperPuma = PaperPuma {
 /// six setpoints drawn uniformly on [0, v_max] and sorted), plus a grid of constant profiles,
 /// then a compass search from the best of them that keeps every command monotone.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct MonotoneSearch {
     /// Random monotone commands.
     pub samples: usize,
@@ -97,6 +98,7 @@ pub struct MonotoneSearch {
 
 /// Everything the experiment depends on (`gfi puma --print-config` prints it).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct PumaConfig {
     /// Master seed.
     pub master_seed: u64,
@@ -241,68 +243,145 @@ impl PumaConfig {
     }
 
     /// Checks every setting, including the learner configurations the runs will build, so that
-    /// a bad setting fails before anything is written or learned.
+    /// a bad setting fails before anything is written or learned. Each setting is checked
+    /// against its own range before any relation to another, and an error names the setting
+    /// that is wrong, why, and the other setting's value where two constrain each other.
     pub fn validate(&self) -> Result<(), ExperimentError> {
-        let bad =
-            |name: &'static str, value: f64| Err(ExperimentError::InvalidConfig { name, value });
+        let bad = |name: &'static str, value: f64, reason: String| {
+            Err(ExperimentError::InvalidConfig { name, value, reason })
+        };
         let positive = |v: f64| v.is_finite() && v > 0.0;
-        if self.runs == 0 || self.runs > 1 << 16 {
-            return bad("runs", self.runs as f64);
+        let max_runs = 1usize << 16;
+        if self.runs == 0 || self.runs > max_runs {
+            return bad("runs", self.runs as f64, format!("must be from 1 to {max_runs}"));
         }
-        if self.iterations == 0 || self.iterations > 1 << 20 {
-            return bad("iterations", self.iterations as f64);
+        let max_iterations = 1u64 << 20;
+        if self.iterations == 0 || self.iterations > max_iterations {
+            return bad(
+                "iterations",
+                self.iterations as f64,
+                format!("must be from 1 to {max_iterations}"),
+            );
         }
         if self.checkpoint_every == 0 {
-            return bad("checkpoint_every", 0.0);
+            return bad("checkpoint_every", 0.0, "must be at least 1".into());
         }
         if self.teacher_targets.is_empty() || self.teacher_targets.len() > 64 {
-            return bad("teacher_targets", self.teacher_targets.len() as f64);
+            return bad(
+                "teacher_targets",
+                self.teacher_targets.len() as f64,
+                "the number of targets must be from 1 to 64".into(),
+            );
         }
         if let Some(&t) = self.teacher_targets.iter().find(|t| !positive(**t)) {
-            return bad("teacher_targets", t);
+            return bad("teacher_targets", t, "every target must be finite and > 0 (mm)".into());
         }
-        if !(positive(self.region_upper) && self.region_upper > self.shortest_target()) {
-            return bad("region_upper", self.region_upper);
+        if !positive(self.region_upper) {
+            return bad("region_upper", self.region_upper, "must be finite and > 0 (mm)".into());
+        }
+        if self.region_upper <= self.shortest_target() {
+            return bad(
+                "region_upper",
+                self.region_upper,
+                format!(
+                    "must lie above the shortest of teacher_targets = {} mm (the region's \
+                     lower end)",
+                    self.shortest_target()
+                ),
+            );
         }
         for (name, v) in [("accuracy", self.accuracy), ("grid_step", self.grid_step)] {
             if !positive(v) {
-                return bad(name, v);
+                return bad(name, v, "must be finite and > 0 (mm)".into());
             }
         }
         if !(positive(self.min_reversal) && self.min_reversal <= 1.0) {
-            return bad("min_reversal", self.min_reversal);
+            return bad("min_reversal", self.min_reversal, "must lie in (0, 1]".into());
         }
-        if self.lookup_pool == 0 || self.lookup_pool > gfi_core::limits::MAX_COMBINATION_POOL {
-            return bad("lookup_pool", self.lookup_pool as f64);
+        let max_pool = gfi_core::limits::MAX_COMBINATION_POOL;
+        if self.lookup_pool == 0 || self.lookup_pool > max_pool {
+            return bad(
+                "lookup_pool",
+                self.lookup_pool as f64,
+                format!("must be from 1 to {max_pool}"),
+            );
         }
         let m = &self.monotone;
-        if m.samples == 0 || m.samples > 1 << 24 {
-            return bad("monotone.samples", m.samples as f64);
+        let max_samples = 1usize << 24;
+        if m.samples == 0 || m.samples > max_samples {
+            return bad(
+                "monotone.samples",
+                m.samples as f64,
+                format!("must be from 1 to {max_samples}"),
+            );
         }
-        if m.starts == 0 || m.starts > m.samples {
-            return bad("monotone.starts", m.starts as f64);
+        if m.starts == 0 {
+            return bad("monotone.starts", 0.0, "must be at least 1".into());
         }
-        if !(positive(m.final_step) && m.final_step <= m.initial_step && m.initial_step <= 1.0) {
-            return bad("monotone.final_step", m.final_step);
+        if m.starts > m.samples {
+            return bad(
+                "monotone.starts",
+                m.starts as f64,
+                format!(
+                    "must be at most monotone.samples = {} (the searches start from samples)",
+                    m.samples
+                ),
+            );
+        }
+        if !(positive(m.initial_step) && m.initial_step <= 1.0) {
+            return bad("monotone.initial_step", m.initial_step, "must lie in (0, 1]".into());
+        }
+        if !positive(m.final_step) {
+            return bad("monotone.final_step", m.final_step, "must be finite and > 0".into());
+        }
+        if m.final_step > m.initial_step {
+            return bad(
+                "monotone.final_step",
+                m.final_step,
+                format!(
+                    "must be at most monotone.initial_step = {} (the step is halved down to it)",
+                    m.initial_step
+                ),
+            );
         }
         if m.max_throws == 0 {
-            return bad("monotone.max_throws", 0.0);
+            return bad("monotone.max_throws", 0.0, "must be at least 1".into());
         }
-        if self.random_search == 0 || self.random_search > 1 << 24 {
-            return bad("random_search", self.random_search as f64);
+        if self.random_search == 0 || self.random_search > max_samples {
+            return bad(
+                "random_search",
+                self.random_search as f64,
+                format!("must be from 1 to {max_samples}"),
+            );
         }
         if self.ceiling_starts > self.random_search {
-            return bad("ceiling_starts", self.ceiling_starts as f64);
+            return bad(
+                "ceiling_starts",
+                self.ceiling_starts as f64,
+                format!(
+                    "must be at most random_search = {} (the searches start from its \
+                     commands)",
+                    self.random_search
+                ),
+            );
         }
         if self.damping.is_empty() || self.damping.len() > 64 {
-            return bad("damping", self.damping.len() as f64);
+            return bad(
+                "damping",
+                self.damping.len() as f64,
+                "the number of damping ratios must be from 1 to 64".into(),
+            );
         }
         if let Some(&z) = self.damping.iter().find(|z| !(z.is_finite() && **z >= 0.0 && **z < 1.0))
         {
-            return bad("damping", z);
+            return bad("damping", z, "every damping ratio must lie in [0, 1)".into());
         }
         if self.timing_trials > 100_000 {
-            return bad("timing_trials", self.timing_trials as f64);
+            return bad(
+                "timing_trials",
+                self.timing_trials as f64,
+                "must be at most 100000".into(),
+            );
         }
         // The model with this horizon, and every learner on it.
         self.flex().validate()?;
@@ -463,7 +542,11 @@ pub fn teachers(thrower: &mut Thrower, targets: &[f64]) -> Result<Vec<Teacher>, 
             }
         };
         let Some(amplitude) = found else {
-            return Err(ExperimentError::InvalidConfig { name: "teacher_targets", value: target });
+            return Err(ExperimentError::InvalidConfig {
+                name: "teacher_targets",
+                value: target,
+                reason: "no smooth forward ramp up to the velocity limits lands there (mm)".into(),
+            });
         };
         let action = ramp(v, amplitude);
         let r = thrower.throw(&action)?;
@@ -860,9 +943,11 @@ fn learner_run(
     let mut t = proto.clone();
     let bounds = t.bounds();
     let v = t.config().velocity_limits;
-    let method = cfg
-        .method(which, &bounds)
-        .ok_or(ExperimentError::InvalidConfig { name: "gfi_diagnostic", value: 0.0 })?;
+    let method = cfg.method(which, &bounds).ok_or_else(|| ExperimentError::InvalidConfig {
+        name: "gfi_diagnostic",
+        value: f64::NAN,
+        reason: "is null: this learner is not configured".into(),
+    })?;
     let lc = cfg.learner_config(which, method, run);
     let stream = lc.stream_index;
     let mut l = Learner::<1, ACTION_DIM>::new(lc, bounds.clone())?;
@@ -1246,8 +1331,14 @@ pub fn run_with_progress(
         par_map(&best_random, |_, s| Ok(compass_search(cfg, *s, &in_box, &proto)), progress)?
     };
     let references_wall = start.elapsed().as_secs_f64();
-    let (mono_d, mono_a) = longest_of(searched.iter().map(|(d, a, _)| (*d, *a)))
-        .ok_or(ExperimentError::InvalidConfig { name: "monotone: nothing landed", value: 0.0 })?;
+    let (mono_d, mono_a) =
+        longest_of(searched.iter().map(|(d, a, _)| (*d, *a))).ok_or_else(|| {
+            ExperimentError::InvalidConfig {
+                name: "monotone.samples",
+                value: cfg.monotone.samples as f64,
+                reason: "none of the monotone commands of the search landed".into(),
+            }
+        })?;
     let best_monotone = Reference {
         best: throw_of(&mut proto, mono_d, mono_a, cfg.min_reversal),
         thrown: monotone_thrown + searched.iter().map(|s| s.2).sum::<usize>(),
@@ -1255,9 +1346,14 @@ pub fn run_with_progress(
         longest_sample: pool.first().map_or(f64::NAN, |s| s.0),
         searches: searched.len(),
     };
-    let (rand_d, rand_a) = longest_of(refined.iter().map(|(d, a, _)| (*d, *a))).ok_or(
-        ExperimentError::InvalidConfig { name: "random search: nothing landed", value: 0.0 },
-    )?;
+    let (rand_d, rand_a) =
+        longest_of(refined.iter().map(|(d, a, _)| (*d, *a))).ok_or_else(|| {
+            ExperimentError::InvalidConfig {
+                name: "random_search",
+                value: cfg.random_search as f64,
+                reason: "none of its commands landed".into(),
+            }
+        })?;
     let random_ceiling = Reference {
         best: throw_of(&mut proto, rand_d, rand_a, cfg.min_reversal),
         thrown: cfg.random_search + refined.iter().map(|s| s.2).sum::<usize>(),

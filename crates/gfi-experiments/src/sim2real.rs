@@ -45,6 +45,7 @@ pub const CRUDE_SEGMENTS: usize = 3;
 
 /// Everything a sim-to-real run depends on.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct SimToRealConfig {
     /// Master seed.
     pub master_seed: u64,
@@ -117,36 +118,72 @@ impl SimToRealConfig {
         Self { runs: 2, real_trials: 40, sim_trials: 300, executed: 8, rounds: 2, ..Self::full() }
     }
 
-    /// Checks the settings before anything runs.
+    /// Checks the settings before anything runs. Each setting is checked against its own range
+    /// before any relation to another, and an error names the setting that is wrong, why, and
+    /// the other setting's value where two constrain each other.
     pub fn validate(&self) -> Result<(), ExperimentError> {
-        let bad =
-            |name: &'static str, value: f64| Err(ExperimentError::InvalidConfig { name, value });
-        if self.runs == 0 || self.runs > 1 << 16 {
-            return bad("runs", self.runs as f64);
+        let bad = |name: &'static str, value: f64, reason: String| {
+            Err(ExperimentError::InvalidConfig { name, value, reason })
+        };
+        let max_runs = 1usize << 16;
+        if self.runs == 0 || self.runs > max_runs {
+            return bad("runs", self.runs as f64, format!("must be from 1 to {max_runs}"));
         }
-        if self.real_trials < 10 || self.real_trials > 1 << 20 {
-            return bad("real_trials", self.real_trials as f64);
+        let max_trials = 1u64 << 20;
+        if self.real_trials < 10 || self.real_trials > max_trials {
+            return bad(
+                "real_trials",
+                self.real_trials as f64,
+                format!("must be from 10 to {max_trials}"),
+            );
         }
         if self.calibration_throws < 3 || self.calibration_throws > 64 {
-            return bad("calibration_throws", self.calibration_throws as f64);
+            return bad(
+                "calibration_throws",
+                self.calibration_throws as f64,
+                "must be from 3 to 64".into(),
+            );
         }
-        if self.sim_trials > 1 << 20 {
-            return bad("sim_trials", self.sim_trials as f64);
+        if self.fit_damping && self.calibration_throws < 4 {
+            return bad(
+                "calibration_throws",
+                self.calibration_throws as f64,
+                "must be at least 4 with fit_damping = true (four scales are fitted)".into(),
+            );
         }
-        if self.executed < 2 || self.executed > 1 << 12 {
-            return bad("executed", self.executed as f64);
+        if self.sim_trials > max_trials {
+            return bad(
+                "sim_trials",
+                self.sim_trials as f64,
+                format!("must be at most {max_trials}"),
+            );
+        }
+        let max_executed = 1usize << 12;
+        if self.executed < 2 || self.executed > max_executed {
+            return bad(
+                "executed",
+                self.executed as f64,
+                format!("must be from 2 to {max_executed} (half for range, half for effort)"),
+            );
         }
         if self.rounds == 0 || self.rounds > 64 {
-            return bad("rounds", self.rounds as f64);
+            return bad("rounds", self.rounds as f64, "must be from 1 to 64".into());
         }
         if !(self.prior_cm.is_finite() && self.prior_cm >= 0.0) {
-            return bad("prior_cm", self.prior_cm);
+            return bad("prior_cm", self.prior_cm, "must be finite and >= 0".into());
         }
         if !(self.noise_mm.is_finite() && self.noise_mm >= 0.0) {
-            return bad("noise_mm", self.noise_mm);
+            return bad("noise_mm", self.noise_mm, "must be finite and >= 0".into());
         }
         if !(self.timeout_s.is_finite() && self.timeout_s > 0.0 && self.timeout_s <= 1e6) {
-            return bad("timeout_s", self.timeout_s);
+            return bad("timeout_s", self.timeout_s, "must lie in (0, 1e6] (s)".into());
+        }
+        if !(self.crude_horizon_s.is_finite() && self.crude_horizon_s > 0.0) {
+            return bad(
+                "crude_horizon_s",
+                self.crude_horizon_s,
+                "must be finite and > 0 (s)".into(),
+            );
         }
         self.crude().validate()?;
         let mut c =
@@ -403,7 +440,11 @@ pub fn calibrate(
     prior_cm: f64,
 ) -> Result<Calibration, ExperimentError> {
     if !(prior_cm.is_finite() && prior_cm >= 0.0) {
-        return Err(ExperimentError::InvalidConfig { name: "prior_cm", value: prior_cm });
+        return Err(ExperimentError::InvalidConfig {
+            name: "prior_cm",
+            value: prior_cm,
+            reason: "must be finite and >= 0".into(),
+        });
     }
     let tight = CrudeModel::new(FlexConfig {
         tolerance: model.base.tolerance.min(1e-10),
@@ -413,13 +454,20 @@ pub fn calibrate(
     let n = if fit_damping { 4 } else { 3 };
     if throws.len() < n {
         return Err(ExperimentError::InvalidConfig {
-            name: "calibration throws",
+            name: "calibration_throws",
             value: throws.len() as f64,
+            reason: format!(
+                "the calibration fits {n} scales{}: it needs at least {n} throws",
+                if fit_damping { " (fit_damping = true)" } else { "" }
+            ),
         });
     }
     let zero = vec![0.0; n];
-    let before = residuals(model, &zero, throws)
-        .ok_or(ExperimentError::InvalidConfig { name: "crude model", value: 0.0 })?;
+    let before = residuals(model, &zero, throws).ok_or_else(|| ExperimentError::InvalidConfig {
+        name: "crude model",
+        value: model.base.horizon,
+        reason: "cannot be built at this horizon (thrower-flex refuses its configuration)".into(),
+    })?;
     let held_before = residuals(model, &zero, held_out).unwrap_or_default();
     let fit = Fit {
         model,
@@ -597,7 +645,11 @@ impl RealityCommand {
     ) -> Result<ProtocolPlant<1, ACTION_DIM>, ExperimentError> {
         let mut args = self.args.clone();
         args.extend(["--seed".into(), seed.to_string(), "--noise-mm".into(), noise_mm.to_string()]);
-        ProtocolPlant::spawn(&self.program.to_string_lossy(), &args, timeout)
+        ProtocolPlant::spawn(
+            &self.program.to_string_lossy(),
+            &args,
+            crate::protocol::PlantTimeouts::trial(timeout),
+        )
     }
 }
 
@@ -1098,7 +1150,16 @@ pub fn markdown(t: &SimToReal, revision: &str, wall_seconds: f64) -> String {
 
 /// The figures.
 pub fn write_plots(t: &SimToReal, dir: &std::path::Path) -> Result<(), ExperimentError> {
-    use crate::plots::{Band, COLORS, Chart, Kind, Marker, Series, Style, XAxis, render};
+    for (stem, chart) in charts(t) {
+        crate::plots::render(&chart, dir, stem)?;
+    }
+    Ok(())
+}
+
+/// Every figure: (file stem, chart), in the order written.
+pub(crate) fn charts(t: &SimToReal) -> Vec<(&'static str, crate::plots::Chart)> {
+    use crate::plots::{Band, COLORS, Chart, Kind, Marker, Series, Style, XAxis};
+    let mut out = Vec::new();
     let evals = t.runs.first().map_or(0, |r| r.alone.len());
     let trials: Vec<f64> = (0..evals).map(|k| t.runs[0].alone[k].real_trials as f64).collect();
     let arm = |practice: bool, f: &dyn Fn(&Evaluation) -> f64, unit: f64| -> Vec<(f64, Cell)> {
@@ -1147,7 +1208,7 @@ pub fn write_plots(t: &SimToReal, dir: &std::path::Path) -> Result<(), Experimen
             bands,
             series,
         };
-        render(&chart, dir, stem)?;
+        out.push((stem, chart));
     }
     // Calibration: the model's error before and after each calibration.
     let cals: Vec<&Calibration> =
@@ -1189,7 +1250,8 @@ pub fn write_plots(t: &SimToReal, dir: &std::path::Path) -> Result<(), Experimen
         bands: Vec::new(),
         series,
     };
-    render(&chart, dir, "sim2real_calibration")
+    out.push(("sim2real_calibration", chart));
+    out
 }
 
 /// Writes results.json, the figures and report.md into `dir`, atomically, the report last.

@@ -13,12 +13,14 @@ use serde::Serialize;
 
 use gfi_core::{
     GoalChoice, Learner, LearnerConfig, Method, MooreConfig, Penalty, Performance, Plant, Region,
-    limits, peek_header, query,
+    StateView, limits, query,
 };
 use thrower_rigid::{RigidConfig, Thrower1d, Thrower2d};
 
 use crate::error::ExperimentError;
-use crate::persist::{prepare_output_dir, read_state, save_learner};
+use crate::lock::RunLock;
+use crate::persist::{check_replaceable, prepare_output_dir, read_state, save_learner};
+use crate::state::{StateInfo, check_resume};
 use crate::table2::{Table2Config, ramps, rfi_box, seeds_2d};
 
 /// The paper's four tasks.
@@ -43,6 +45,16 @@ impl Task {
             "1d-10k" => Some(Task::OneD10000),
             "2d" => Some(Task::TwoD),
             _ => None,
+        }
+    }
+
+    /// The command-line name ("1d-2.5k", …).
+    pub fn name(self) -> &'static str {
+        match self {
+            Task::OneD2500 => "1d-2.5k",
+            Task::OneD5000 => "1d-5k",
+            Task::OneD10000 => "1d-10k",
+            Task::TwoD => "2d",
         }
     }
 
@@ -81,6 +93,17 @@ impl LearnerKind {
             "rfi" => Some(LearnerKind::Rfi),
             "moore" => Some(LearnerKind::Moore),
             _ => None,
+        }
+    }
+
+    /// The command-line name, as [`LearnerKind::parse`] reads it.
+    pub fn name(self) -> &'static str {
+        match self {
+            LearnerKind::Gfi => "gfi",
+            LearnerKind::GfiPaper => "gfi-paper",
+            LearnerKind::GfiPaperAre => "gfi-paper-are",
+            LearnerKind::Rfi => "rfi",
+            LearnerKind::Moore => "moore",
         }
     }
 }
@@ -220,12 +243,21 @@ pub(crate) fn parent_dir(path: &Path) -> PathBuf {
     }
 }
 
-/// Refuses to replace `path` unless `force`.
-fn check_overwrite(path: &Path, force: bool) -> Result<(), ExperimentError> {
-    if !force && path.exists() {
-        return Err(ExperimentError::WouldOverwrite { path: path.to_path_buf() });
+/// The metadata of a `gfi run` state.
+fn run_info(task: Task, kind: LearnerKind) -> Result<String, ExperimentError> {
+    StateInfo {
+        command: "run".into(),
+        learner: kind.name().into(),
+        task: Some(task.name().into()),
+        hello: None,
     }
-    Ok(())
+    .to_metadata()
+}
+
+/// Prepares the directory of the state file `state` and takes the state's lock.
+fn prepare_state_dir(state: &Path) -> Result<(RunLock, Vec<PathBuf>), ExperimentError> {
+    let removed = prepare_output_dir(&parent_dir(state))?;
+    Ok((RunLock::acquire_state(state)?, removed))
 }
 
 /// Runs `opts.learner` on `opts.task` for `opts.trials` executions (the 3 teacher seeds
@@ -233,14 +265,15 @@ fn check_overwrite(path: &Path, force: bool) -> Result<(), ExperimentError> {
 pub fn run_new(opts: &RunOptions) -> Result<Summary, ExperimentError> {
     let t2 = Table2Config::full();
     check_counts(opts.trials, opts.checkpoint_every, t2.seed_ramps.len() as u64)?;
-    check_overwrite(&opts.state, opts.force)?;
+    check_replaceable(&opts.state, opts.force)?;
     let (task, kind, seed) = (opts.task, opts.learner, opts.seed);
     // Everything is checked and built before the first file is touched.
     if task == Task::TwoD {
         let mut plant = Thrower2d::new(RigidConfig::default())?;
         let mut l =
             Learner::<2, 18>::new(config_for::<18>(task, kind, seed, &t2)?, plant.bounds())?;
-        let removed = prepare_output_dir(&parent_dir(&opts.state))?;
+        l.set_metadata(Some(run_info(task, kind)?))?;
+        let (_lock, removed) = prepare_state_dir(&opts.state)?;
         let seeds = seeds_2d(&t2, &plant, 1200.0)?;
         l.seed(&mut plant, &seeds)?;
         drive(&mut l, &mut plant, opts.trials, &opts.state, opts.checkpoint_every)?;
@@ -249,26 +282,17 @@ pub fn run_new(opts: &RunOptions) -> Result<Summary, ExperimentError> {
         let mut plant = Thrower1d::new(RigidConfig::default())?;
         let mut l =
             Learner::<1, 12>::new(config_for::<12>(task, kind, seed, &t2)?, plant.bounds())?;
-        let removed = prepare_output_dir(&parent_dir(&opts.state))?;
+        l.set_metadata(Some(run_info(task, kind)?))?;
+        let (_lock, removed) = prepare_state_dir(&opts.state)?;
         l.seed(&mut plant, &ramps::<12>(&t2.seed_ramps, t2.seed_elbow_ratio, false))?;
         drive(&mut l, &mut plant, opts.trials, &opts.state, opts.checkpoint_every)?;
         summarize(&l, Some(opts.state.clone()), removed)
     }
 }
 
-/// The shapes of learner this tool reads: (task dimension, action dimension).
+/// The shapes of the rigid tasks, which `resume` can go on with: (task dimension, action
+/// dimension).
 const SHAPES: [(usize, usize); 2] = [(1, 12), (2, 18)];
-
-/// Reads a saved state and checks its shape once, before it is decoded as that shape.
-fn read_shaped(path: &Path) -> Result<(Vec<u8>, (usize, usize)), ExperimentError> {
-    let bytes = read_state(path)?;
-    let h = peek_header(&bytes)?;
-    let shape = (h.task_dim, h.action_dim);
-    if !SHAPES.contains(&shape) {
-        return Err(ExperimentError::UnsupportedShape { task_dim: shape.0, action_dim: shape.1 });
-    }
-    Ok((bytes, shape))
-}
 
 fn resume_as<const N: usize, const A: usize, P: Plant<N, A>>(
     bytes: &[u8],
@@ -278,35 +302,61 @@ fn resume_as<const N: usize, const A: usize, P: Plant<N, A>>(
     checkpoint_every: u64,
 ) -> Result<Summary, ExperimentError> {
     let mut l = Learner::<N, A>::from_bytes(bytes)?;
-    if trials < l.iteration() {
-        return Err(ExperimentError::InvalidSetting {
-            name: "trials",
-            value: trials.to_string(),
-            reason: format!("the state already holds {} executions", l.iteration()),
-        });
-    }
-    let removed = prepare_output_dir(&parent_dir(output))?;
+    let (_lock, removed) = prepare_state_dir(output)?;
     drive(&mut l, &mut plant, trials, output, checkpoint_every)?;
     summarize(&l, Some(output.to_path_buf()), removed)
+}
+
+/// What `resume` is asked to do.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ResumeOptions {
+    /// The saved state.
+    pub input: PathBuf,
+    /// Where to save (`None`: back to `input`).
+    pub output: Option<PathBuf>,
+    /// Executions in all, the ones already in the state included.
+    pub trials: u64,
+    /// Save every this many executions (counted from the start, seeds included).
+    pub checkpoint_every: u64,
+    /// Replace an existing regular file at `output`.
+    pub force: bool,
+    /// The learner the caller expects the state to hold (`None`: whatever it holds).
+    pub learner: Option<LearnerKind>,
 }
 
 /// Resumes the learner saved at `input` and runs it up to `trials` executions in all, saving
 /// to `output` (`None`: back to `input`). The input is replaced only by an atomic rename of a
 /// durable new state, so it survives any crash intact or fully updated. A different `output`
-/// that exists is replaced only with `force`.
-pub fn resume(
-    input: &Path,
-    output: Option<&Path>,
-    trials: u64,
-    checkpoint_every: u64,
-    force: bool,
-) -> Result<Summary, ExperimentError> {
+/// that exists is replaced only with `force`, and only if it is a regular file. Before anything
+/// runs, the state is checked against the request: a state of `gfi plant` is refused (its plant
+/// is another process: resume it with `gfi plant`), as are fewer `trials` than the state holds
+/// and a learner other than the stored one.
+pub fn resume(opts: &ResumeOptions) -> Result<Summary, ExperimentError> {
+    let (input, trials, checkpoint_every) =
+        (opts.input.as_path(), opts.trials, opts.checkpoint_every);
     check_counts(trials, checkpoint_every, 0)?;
-    let output = output.unwrap_or(input);
-    if output != input {
-        check_overwrite(output, force)?;
+    let output = opts.output.as_deref().unwrap_or(input);
+    // Resuming in place replaces the input, which must be a regular file.
+    check_replaceable(output, output == input || opts.force)?;
+    let bytes = read_state(input)?;
+    let view = StateView::from_bytes(&bytes)?;
+    let info = StateInfo::of(&view)?;
+    if let Some(i) = info.as_ref().filter(|i| i.command == "plant") {
+        return Err(ExperimentError::StateMismatch {
+            what: "the plant",
+            stored: format!(
+                "the protocol plant `{}`",
+                i.hello.as_ref().map_or("?", |h| h.name.as_str())
+            ),
+            given: "a rigid thrower".into(),
+            hint: "; resume a state of gfi plant with gfi plant (the same --out)".into(),
+        });
     }
-    let (bytes, shape) = read_shaped(input)?;
+    let shape = (view.task_dim(), view.action_dim());
+    if !SHAPES.contains(&shape) {
+        return Err(ExperimentError::UnsupportedShape { task_dim: shape.0, action_dim: shape.1 });
+    }
+    check_resume(&view, info.as_ref(), opts.learner, trials)?;
     match shape {
         (1, 12) => resume_as::<1, 12, _>(
             &bytes,
@@ -322,15 +372,6 @@ pub fn resume(
             trials,
             checkpoint_every,
         ),
-    }
-}
-
-/// Evaluates a saved learner's table on its task grid.
-pub fn evaluate(state: &Path) -> Result<Summary, ExperimentError> {
-    let (bytes, shape) = read_shaped(state)?;
-    match shape {
-        (1, 12) => summarize(&Learner::<1, 12>::from_bytes(&bytes)?, None, Vec::new()),
-        _ => summarize(&Learner::<2, 18>::from_bytes(&bytes)?, None, Vec::new()),
     }
 }
 

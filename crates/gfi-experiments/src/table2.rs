@@ -44,6 +44,7 @@ pub struct PaperRow {
 
 /// Everything a Table 2 run depends on.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Table2Config {
     /// Master seed.
     pub master_seed: u64,
@@ -108,47 +109,145 @@ impl Table2Config {
     }
 
     /// Checks every setting, including the learner configurations the runs will build (so
-    /// that a bad setting fails before anything is written or learned).
+    /// that a bad setting fails before anything is written or learned). Each setting is
+    /// checked against its own range before any relation to another, and an error names the
+    /// setting that is wrong, why, and the other setting's value where two constrain each
+    /// other.
     pub fn validate(&self) -> Result<(), ExperimentError> {
-        let bad =
-            |name: &'static str, value: f64| Err(ExperimentError::InvalidConfig { name, value });
-        if self.runs == 0 || self.runs > 1 << 20 {
-            return bad("runs", self.runs as f64);
+        let bad = |name: &'static str, value: f64, reason: String| {
+            Err(ExperimentError::InvalidConfig { name, value, reason })
+        };
+        let max_entries = gfi_core::limits::MAX_ENTRIES as u64;
+        let max_runs = 1usize << 20;
+        if self.runs == 0 || self.runs > max_runs {
+            return bad("runs", self.runs as f64, format!("must be from 1 to {max_runs}"));
         }
-        if self.tries < self.seed_ramps.len() as u64 + 1 {
-            return bad("tries", self.tries as f64);
+        // Own ranges first: a `tries` beyond the table's limit is blamed on `tries`, not on
+        // the `catch_up_max` it also exceeds.
+        let seeds = self.seed_ramps.len() as u64;
+        if seeds >= max_entries {
+            return bad(
+                "seed_ramps",
+                seeds as f64,
+                format!("the number of ramps must be below the table size limit {max_entries}"),
+            );
         }
-        if self.catch_up_max < self.tries {
-            return bad("catch_up_max", self.catch_up_max as f64);
+        if self.tries > max_entries {
+            return bad(
+                "tries",
+                self.tries as f64,
+                format!(
+                    "must be at most catch_up_max = {} and at most the table size limit \
+                     {max_entries}",
+                    self.catch_up_max
+                ),
+            );
         }
-        if self.catch_up_max > gfi_core::limits::MAX_ENTRIES as u64 {
-            return bad("catch_up_max", self.catch_up_max as f64);
+        if self.tries < seeds + 1 {
+            return bad(
+                "tries",
+                self.tries as f64,
+                format!(
+                    "must be at least {}: the {seeds} teacher seeds of seed_ramps count as \
+                     tries, and one try must be left to learn",
+                    seeds + 1
+                ),
+            );
         }
-        if self.bracket_pool == 0 || self.bracket_pool > gfi_core::limits::MAX_COMBINATION_POOL {
-            return bad("bracket_pool", self.bracket_pool as f64);
+        if self.catch_up_max > max_entries {
+            return bad(
+                "catch_up_max",
+                self.catch_up_max as f64,
+                format!("must be at most the table size limit {max_entries}"),
+            );
         }
-        // The teacher seeds must be valid actions: every setpoint within ±v_max.
+        if self.tries > self.catch_up_max {
+            return bad(
+                "tries",
+                self.tries as f64,
+                format!(
+                    "must be at most catch_up_max = {} (the catch-up search's RFI runs start \
+                     at tries)",
+                    self.catch_up_max
+                ),
+            );
+        }
+        let max_pool = gfi_core::limits::MAX_COMBINATION_POOL;
+        if self.bracket_pool == 0 || self.bracket_pool > max_pool {
+            return bad(
+                "bracket_pool",
+                self.bracket_pool as f64,
+                format!("must be from 1 to {max_pool}"),
+            );
+        }
+        if !(self.are_step_fraction.is_finite() && self.are_step_fraction > 0.0) {
+            return bad(
+                "are_step_fraction",
+                self.are_step_fraction,
+                "must be finite and > 0".into(),
+            );
+        }
+        for (name, [lo, hi]) in
+            [("rfi_arm_box", self.rfi_arm_box), ("rfi_waist_box", self.rfi_waist_box)]
+        {
+            if let Some(&v) = [lo, hi].iter().find(|v| !v.is_finite()) {
+                return bad(name, v, "both ends must be finite".into());
+            }
+            if lo > hi {
+                return bad(
+                    name,
+                    lo,
+                    format!("the lower end {lo} must not exceed the upper end {hi}"),
+                );
+            }
+        }
+        // The teacher seeds must be valid actions: every setpoint within ±v_max, the
+        // shoulder's c · k/6 and the elbow's seed_elbow_ratio times that.
         let v_max = RigidConfig::default().v_max;
         if !self.seed_elbow_ratio.is_finite() {
-            return bad("seed_elbow_ratio", self.seed_elbow_ratio);
+            return bad("seed_elbow_ratio", self.seed_elbow_ratio, "must be finite".into());
         }
-        let widest = self.seed_elbow_ratio.abs().max(1.0);
-        if let Some(&c) =
-            self.seed_ramps.iter().find(|c| !(c.is_finite() && c.abs() * widest <= v_max))
-        {
-            return bad("seed_ramps", c);
+        if let Some(&c) = self.seed_ramps.iter().find(|c| !(c.is_finite() && c.abs() <= v_max)) {
+            return bad(
+                "seed_ramps",
+                c,
+                format!("every ramp must be finite and within ±v_max = {v_max} rad/s"),
+            );
         }
-        if !self.seed_lateral_fractions.is_empty()
-            && self.seed_lateral_fractions.len() != self.seed_ramps.len()
+        let ratio = self.seed_elbow_ratio.abs();
+        if ratio > 1.0
+            && let Some(&c) = self.seed_ramps.iter().find(|c| c.abs() * ratio > v_max)
         {
-            return bad("seed_lateral_fractions", self.seed_lateral_fractions.len() as f64);
+            return bad(
+                "seed_elbow_ratio",
+                self.seed_elbow_ratio,
+                format!(
+                    "the elbow ramp seed_elbow_ratio × seed_ramps = {} × {c} reaches {} rad/s, \
+                     beyond v_max = {v_max} rad/s: |seed_elbow_ratio| must be at most {}",
+                    self.seed_elbow_ratio,
+                    self.seed_elbow_ratio * c,
+                    v_max / c.abs()
+                ),
+            );
         }
         if let Some(&f) = self
             .seed_lateral_fractions
             .iter()
             .find(|f| !(f.is_finite() && (0.0..=1.0).contains(*f)))
         {
-            return bad("seed_lateral_fractions", f);
+            return bad("seed_lateral_fractions", f, "every fraction must lie in [0, 1]".into());
+        }
+        if !self.seed_lateral_fractions.is_empty()
+            && self.seed_lateral_fractions.len() != self.seed_ramps.len()
+        {
+            return bad(
+                "seed_lateral_fractions",
+                self.seed_lateral_fractions.len() as f64,
+                format!(
+                    "the number of fractions must be 0 or one per ramp of seed_ramps ({})",
+                    self.seed_ramps.len()
+                ),
+            );
         }
         for (n, m, waist, region) in [
             (1, 12, false, Region::new(vec![0.0], vec![2500.0])),
@@ -457,6 +556,10 @@ pub(crate) fn seeds_2d(
                 return Err(ExperimentError::InvalidConfig {
                     name: "seed_lateral_fractions",
                     value: fraction,
+                    reason: format!(
+                        "no waist ramp within ±v_max = {v_max} rad/s lands this teacher seed \
+                         {target} mm to the side"
+                    ),
                 });
             }
         }
@@ -642,12 +745,20 @@ fn row<const N: usize, const A: usize, P: Plant<N, A> + Clone + Sync>(
     let seed_landings = setup
         .seeds
         .iter()
-        .map(|s| plant.execute(s).map(|o| o.result.to_vec()))
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| ExperimentError::InvalidConfig {
-            name: "teacher seed fails",
-            value: e.reason.len() as f64,
-        })?;
+        .enumerate()
+        .map(|(i, s)| {
+            plant.execute(s).map(|o| o.result.to_vec()).map_err(|e| {
+                ExperimentError::InvalidConfig {
+                    name: "seed_ramps",
+                    value: cfg.seed_ramps.get(i).copied().unwrap_or(f64::NAN),
+                    reason: format!(
+                        "the teacher seed of this ramp fails on the plant: {}",
+                        e.reason
+                    ),
+                }
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
     Ok(Row {
         task: task.to_owned(),
         opt,
@@ -675,6 +786,11 @@ fn mean_opt<const N: usize, const A: usize, T: thrower_rigid::optimum::Different
         return Err(ExperimentError::InvalidConfig {
             name: "unreachable goals in grid",
             value: (grid.len() - found.len()) as f64,
+            reason: format!(
+                "the optimum search found no action for these goals of the {}-goal evaluation \
+                 grid",
+                grid.len()
+            ),
         });
     }
     let curve = grid.iter().zip(&found).map(|(g, e)| (g.to_vec(), *e)).collect();

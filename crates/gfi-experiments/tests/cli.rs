@@ -333,17 +333,24 @@ fn a_state_of_an_unknown_shape_is_reported_as_such() {
     let l = Learner::<1, 3>::new(cfg, b).unwrap();
     let path = d.join("odd.gfi");
     std::fs::write(&path, l.to_bytes().unwrap()).unwrap();
-    for sub in ["evaluate", "resume"] {
-        let mut c = gfi();
-        c.args([sub, "--state"]).arg(&path);
-        if sub == "resume" {
-            c.args(["--trials", "10"]);
-        }
-        let out = c.output().unwrap();
-        assert_eq!(out.status.code(), Some(1));
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(err.contains("1-d results and 3-d actions"), "{sub}: {err}");
-    }
+    // Resume needs a plant of the state's shape: only the rigid tasks' shapes are resumed.
+    let out = gfi().args(["resume", "--trials", "10", "--state"]).arg(&path).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("1-d results and 3-d actions"), "{err}");
+    // Evaluate and inspect read any shape.
+    let out = gfi().args(["evaluate", "--state"]).arg(&path).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        String::from_utf8_lossy(&out.stdout),
+        "iterations 0 entries 0 performance none (no successful entry yet)\n"
+    );
+    let out = gfi().args(["inspect", "--state"]).arg(&path).output().unwrap();
+    assert!(out.status.success());
+    let header: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!((header["task_dim"].as_u64(), header["action_dim"].as_u64()), (Some(1), Some(3)));
+    assert_eq!(header["info"]["command"], "unknown");
+    assert_eq!(header["info"]["learner"], "rfi");
     assert!(Path::new(&path).exists());
     std::fs::remove_dir_all(&d).unwrap();
 }
@@ -381,6 +388,140 @@ fn quick_with_a_config_file_takes_the_files_settings_at_the_quick_counts() {
         }
         assert_eq!(both[setting], value, "{sub}: the file's {setting}");
         assert_eq!(plain, full, "{sub}: without --quick the file as it is");
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// Every file's bytes under `dir`, by relative path (a snapshot to compare).
+fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.push((p.strip_prefix(dir).unwrap().to_path_buf(), std::fs::read(&p).unwrap()));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+#[test]
+fn force_replaces_only_regular_files_never_a_device_a_fifo_or_a_symlink() {
+    use std::os::unix::fs::FileTypeExt;
+    let d = tmp("not-regular");
+    std::fs::create_dir_all(&d).unwrap();
+    let ok = gfi().args(["run", "--task", "1d-2.5k", "--trials", "10", "--out"]).arg(&d).output();
+    assert!(ok.unwrap().status.success());
+    let state = d.join("learner.gfi");
+    let fifo = d.join("fifo");
+    assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    let target = d.join("elsewhere.gfi");
+    std::fs::write(&target, b"someone else's file").unwrap();
+    let link = d.join("link.gfi");
+    std::os::unix::fs::symlink(&target, &link).unwrap();
+    for (out, kind) in [
+        (PathBuf::from("/dev/full"), "a character device"),
+        (PathBuf::from("/dev/null"), "a character device"),
+        (fifo.clone(), "a FIFO"),
+        (link.clone(), "a symbolic link"),
+        (d.clone(), "a directory"),
+    ] {
+        let o = gfi()
+            .args(["resume", "--trials", "12", "--force", "--state"])
+            .arg(&state)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(1), "{}", out.display());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains(&format!("is {kind}, not a regular file")),
+            "{}: {err}",
+            out.display()
+        );
+    }
+    assert!(std::fs::metadata("/dev/full").unwrap().file_type().is_char_device());
+    assert!(std::fs::symlink_metadata(&fifo).unwrap().file_type().is_fifo());
+    assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+    assert_eq!(std::fs::read(&target).unwrap(), b"someone else's file");
+    // A state reached through a symbolic link is not resumed in place (the rename would
+    // replace the link by a file).
+    let o = gfi().args(["resume", "--trials", "12", "--state"]).arg(&link).output().unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+    // `run --force` follows the same rule.
+    let o = gfi()
+        .args(["run", "--task", "1d-2.5k", "--trials", "10", "--force", "--out"])
+        .arg(&fifo)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn result_directories_are_replaced_only_with_force_and_only_if_gfi_wrote_them() {
+    let d = tmp("results");
+    let table2 = |out: &Path, extra: &[&str]| {
+        gfi()
+            .args(["table2", "--quick", "--runs", "1", "--catch-up-max", "200", "--out"])
+            .arg(out)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let puma = |out: &Path, extra: &[&str]| {
+        gfi()
+            .args(["puma", "--quick", "--runs", "1", "--iterations", "3", "--out"])
+            .arg(out)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    type Run<'a> = &'a dyn Fn(&Path, &[&str]) -> Output;
+    for (name, run) in [("table2", &table2 as Run<'_>), ("puma", &puma as Run<'_>)] {
+        let out = d.join(name);
+        let first = run(&out, &[]);
+        assert!(first.status.success(), "{name}: {}", String::from_utf8_lossy(&first.stderr));
+        assert!(out.join(".gfi-output").is_file(), "{name}: the marker");
+        let before = snapshot(&out);
+        // Again without --force: refused, every file byte-identical.
+        let again = run(&out, &[]);
+        assert_eq!(again.status.code(), Some(1), "{name}");
+        let err = String::from_utf8_lossy(&again.stderr);
+        assert!(err.contains("exists; pass --force to replace it"), "{name}: {err}");
+        assert_eq!(snapshot(&out), before, "{name}: a refused run changed the results");
+        // With --force it is replaced.
+        let forced = run(&out, &["--force", "--seed", "2"]);
+        assert!(forced.status.success(), "{name}: {}", String::from_utf8_lossy(&forced.stderr));
+        assert_ne!(snapshot(&out), before, "{name}");
+        // A directory gfi did not write is never written into, not even with --force.
+        let foreign = d.join(format!("{name}-foreign"));
+        std::fs::create_dir_all(&foreign).unwrap();
+        std::fs::write(foreign.join("thesis.tex"), b"three years of work").unwrap();
+        for extra in [&[][..], &["--force"][..]] {
+            let o = run(&foreign, extra);
+            assert_eq!(o.status.code(), Some(1), "{name} {extra:?}");
+            assert!(
+                String::from_utf8_lossy(&o.stderr).contains("is not a result directory of gfi"),
+                "{name}"
+            );
+        }
+        assert_eq!(
+            snapshot(&foreign),
+            vec![(PathBuf::from("thesis.tex"), b"three years of work".to_vec())],
+            "{name}"
+        );
+        // A file or a device in place of the directory is refused.
+        let o = run(Path::new("/dev/full"), &["--force"]);
+        assert_eq!(o.status.code(), Some(1), "{name}");
+        assert!(String::from_utf8_lossy(&o.stderr).contains("not a directory"), "{name}");
     }
     std::fs::remove_dir_all(&d).unwrap();
 }

@@ -2,6 +2,10 @@
 //! the documented Python example learns; every fault of the outside world is a typed error
 //! that stores nothing and loses nothing; a run killed at any point resumes to the same final
 //! table as an uninterrupted run; the learners run against a protocol plant unchanged.
+//!
+//! No outcome here depends on the machine's speed: every timeout that a test expects to expire
+//! is waited for on a plant that never answers, and every other wait is minutes long, so the
+//! tests pass on a machine loaded far beyond its cores (`cargo xtask stress`).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -9,7 +13,7 @@ use std::time::Duration;
 
 use gfi_core::{GfiConfig, Learner, LearnerConfig, Method, Plant};
 use gfi_experiments::ExperimentError;
-use gfi_experiments::protocol::{ProtocolPlant, RawPlant, drive, seed};
+use gfi_experiments::protocol::{PlantTimeouts, ProtocolPlant, RawPlant, drive, seed};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -42,7 +46,12 @@ fn gfi() -> Command {
     Command::new(env!("CARGO_BIN_EXE_gfi"))
 }
 
-const TIMEOUT: Duration = Duration::from_secs(2);
+/// Waits no test expects to expire: minutes, so that a loaded machine cannot make them.
+const TIMEOUT: PlantTimeouts =
+    PlantTimeouts { hello: Duration::from_secs(300), trial: Duration::from_secs(300) };
+
+/// A wait that a test expects to expire, used only on a plant that never answers.
+const EXPIRES: Duration = Duration::from_secs(1);
 
 fn learner(plant: &ProtocolPlant<1, 4>) -> Learner<1, 4> {
     let cfg =
@@ -117,8 +126,18 @@ fn every_fault_is_a_typed_error_and_the_run_resumes_to_the_same_table() {
             ProtocolPlant::<1, 4>::spawn("python3", &fault_args(fault, 25), TIMEOUT).unwrap();
         let mut l = learner(&plant);
         seed(&mut l, &mut plant, 0, &state).unwrap();
+        drive(&mut l, &mut plant, 24, &state).unwrap();
+        // Only the faulty trial waits a short time: the hanging plant never answers it.
+        plant.set_trial_timeout(EXPIRES);
         let e = drive(&mut l, &mut plant, 40, &state).unwrap_err();
         assert!(is(&e), "{fault}: {e:?}");
+        if fault == "hang" {
+            assert_eq!(
+                e.to_string(),
+                "the plant did not answer trial 25 within 1 s (killed)",
+                "the message is in words"
+            );
+        }
         drop(plant);
         // Nothing was stored for the faulty trial, and the saved state holds it pending.
         let saved = Learner::<1, 4>::from_bytes(&std::fs::read(&state).unwrap()).unwrap();
@@ -145,13 +164,14 @@ fn every_fault_is_a_typed_error_and_the_run_resumes_to_the_same_table() {
 
 #[test]
 fn bad_hellos_are_refused() {
-    for (fault, want) in [
-        ("bad-hello", "protocol version 99"),
-        ("no-hello", "exited"),
-        ("silent-hello", "did not answer"),
+    for (fault, hello, want) in [
+        ("bad-hello", TIMEOUT.hello, "protocol version 99"),
+        ("no-hello", TIMEOUT.hello, "exited"),
+        // The only short hello timeout: the plant never says hello.
+        ("silent-hello", EXPIRES, "the plant did not say its hello within 1 s (killed)"),
     ] {
-        let e = RawPlant::spawn("python3", &fault_args(fault, 1), Duration::from_millis(800))
-            .unwrap_err();
+        let timeouts = PlantTimeouts { hello, trial: TIMEOUT.trial };
+        let e = RawPlant::spawn("python3", &fault_args(fault, 1), timeouts).unwrap_err();
         assert!(e.to_string().contains(want), "{fault}: {e}");
     }
     // A hello of another shape than the learner's.
@@ -181,44 +201,228 @@ fn the_learners_run_against_a_protocol_plant_unchanged() {
     assert!(last.result.is_none());
 }
 
+/// Waits (minutes at most: only a broken build waits that long) until `done` holds.
+fn wait_until(what: &str, mut done: impl FnMut() -> bool) {
+    let start = std::time::Instant::now();
+    while !done() {
+        assert!(start.elapsed() < Duration::from_secs(600), "waited 10 minutes for {what}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// The pending trial's id and the executions of the state at `path`, if it can be read.
+fn pending(path: &Path) -> Option<(Option<u64>, u64)> {
+    let l = Learner::<1, 4>::from_bytes(&std::fs::read(path).ok()?).ok()?;
+    Some((l.pending().map(|p| p.id), l.iteration()))
+}
+
+/// Whether process `pid` has ended (gone, or a zombie waiting to be reaped).
+fn ended(pid: u32) -> bool {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Err(_) => true,
+        // The state follows the command name in parentheses.
+        Ok(stat) => stat.rsplit(')').next().is_some_and(|rest| rest.trim_start().starts_with('Z')),
+    }
+}
+
+fn pids(file: &Path) -> Vec<u32> {
+    std::fs::read_to_string(file)
+        .unwrap_or_default()
+        .lines()
+        .filter_map(|l| l.trim().parse().ok())
+        .collect()
+}
+
+/// `gfi plant` on `plant_args` (python3 runs them), into `out`.
+fn plant_cmd(plant_args: &[String], out: &Path, trials: u64) -> Command {
+    let mut c = gfi();
+    c.args(["plant", "--command", "python3"]);
+    for a in plant_args {
+        c.arg("--arg").arg(a);
+    }
+    c.args(["--trials", &trials.to_string(), "--seed", "3", "--out"]).arg(out);
+    c
+}
+
 #[test]
 fn a_run_killed_at_any_point_resumes_to_the_same_final_table() {
     let d = tmp("kill");
-    let run = |out: &Path| {
-        gfi()
-            .args(["plant", "--command", "python3", "--arg"])
-            .arg(toy())
-            .args(["--trials", "60", "--seed", "3", "--out"])
-            .arg(out)
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
-            .spawn()
-            .unwrap()
+    let quiet = |mut c: Command| {
+        c.stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null());
+        c.spawn().unwrap()
     };
     let whole = d.join("whole");
-    assert!(run(&whole).wait().unwrap().success());
+    assert!(quiet(plant_cmd(&[toy()], &whole, 60)).wait().unwrap().success());
     let want = std::fs::read(whole.join("learner.gfi")).unwrap();
     let killed = d.join("killed");
-    // Kill it again and again at different moments until a run finishes by itself.
-    let mut kills = 0;
-    for delay_ms in [40u64, 90, 140, 60, 200, 110, 30, 170].iter().cycle().take(40) {
-        let mut child = run(&killed);
-        std::thread::sleep(Duration::from_millis(*delay_ms));
-        match child.try_wait().unwrap() {
-            Some(status) => {
-                assert!(status.success());
-                break;
-            }
-            None => {
-                child.kill().unwrap(); // SIGKILL: no clean-up of any kind
-                child.wait().unwrap();
-                kills += 1;
-            }
+    let state = killed.join("learner.gfi");
+    // Kills at known points: the plant hangs at its k-th trial, the state on disk shows that
+    // trial pending, and gfi is killed there (SIGKILL: no clean-up of any kind). The kernel
+    // ends the hanging plant with gfi (its parent-death signal). k > 1: the state on disk
+    // already shows the first trial pending, so only a later one proves the new run started.
+    for k in [5u64, 11, 2, 17] {
+        let done = pending(&state).map_or(0, |(_, n)| n);
+        let pid_file = d.join(format!("pids-{k}"));
+        let mut c = plant_cmd(&fault_args("hang", k), &killed, 60);
+        c.env("GFI_TEST_PIDS", &pid_file);
+        let mut child = quiet(c);
+        wait_until("the hanging trial", || pending(&state) == Some((Some(done + k), done + k - 1)));
+        child.kill().unwrap();
+        child.wait().unwrap();
+        let plant = pids(&pid_file);
+        assert_eq!(plant.len(), 1);
+        wait_until("the orphaned plant to end", || ended(plant[0]));
+    }
+    // Kills at moments that depend on the machine: wherever they land, nothing is lost.
+    for delay_ms in [40u64, 90, 140, 60, 200, 110, 30, 170] {
+        let mut child = quiet(plant_cmd(&[toy()], &killed, 60));
+        std::thread::sleep(Duration::from_millis(delay_ms));
+        if child.try_wait().unwrap().is_none() {
+            child.kill().unwrap();
+        }
+        child.wait().unwrap();
+    }
+    // Finish.
+    assert!(quiet(plant_cmd(&[toy()], &killed, 60)).wait().unwrap().success());
+    assert_eq!(std::fs::read(&state).unwrap(), want);
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn a_plant_that_ignores_its_input_and_sigterm_is_ended_with_its_whole_group() {
+    let d = tmp("deaf");
+    let pid_file = d.join("pids");
+    // Through the library: dropping the plant ends the plant and the helper it started.
+    // The environment is set for the plant alone, through `env`.
+    let raw = RawPlant::spawn(
+        "env",
+        &[format!("GFI_TEST_PIDS={}", pid_file.display()), "python3".into()]
+            .into_iter()
+            .chain(fault_args("deaf", 1))
+            .collect::<Vec<_>>(),
+        TIMEOUT,
+    )
+    .unwrap();
+    let group = pids(&pid_file);
+    assert_eq!(group.len(), 2, "the plant and its helper");
+    drop(raw);
+    for &p in &group {
+        wait_until("the plant's group to end", || ended(p));
+    }
+    // Through the CLI: SIGTERM to gfi ends the plant's group and gfi exits 128 + 15.
+    let pid_file = d.join("pids-cli");
+    let mut c = plant_cmd(&fault_args("deaf", 1), &d.join("cli"), 10);
+    c.env("GFI_TEST_PIDS", &pid_file).stderr(std::process::Stdio::null());
+    let mut child = c.spawn().unwrap();
+    wait_until("the plant and its helper", || pids(&pid_file).len() == 2);
+    Command::new("kill").args(["-TERM", &child.id().to_string()]).status().unwrap();
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(143), "{status:?}");
+    for p in pids(&pid_file) {
+        wait_until("the plant's group to end", || ended(p));
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn one_gfi_owns_a_run_directory_and_a_killed_owner_is_reported() {
+    let d = tmp("lock");
+    let out = d.join("run");
+    let state = out.join("learner.gfi");
+    // The first run holds the directory: its plant hangs at trial 6.
+    let mut first = plant_cmd(&fault_args("hang", 6), &out, 40);
+    first.stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null());
+    let mut first = first.spawn().unwrap();
+    wait_until("the first run to hang", || pending(&state) == Some((Some(6), 5)));
+    let before = std::fs::read(&state).unwrap();
+    // A second run on the same directory is refused before it starts its plant.
+    let second = plant_cmd(&[toy()], &out, 40).output().unwrap();
+    assert_eq!(second.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&second.stderr);
+    assert!(
+        err.contains(&format!("is in use by another gfi process (PID {})", first.id())),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(&state).unwrap(), before, "the refused run wrote nothing");
+    // The owner is killed: its lock goes with it, and the next run says so and finishes.
+    let killed = first.id();
+    first.kill().unwrap();
+    first.wait().unwrap();
+    let third = plant_cmd(&[toy()], &out, 40).output().unwrap();
+    assert!(third.status.success(), "{}", String::from_utf8_lossy(&third.stderr));
+    let err = String::from_utf8_lossy(&third.stderr);
+    assert!(err.contains(&format!("a run killed earlier (PID {killed})")), "{err}");
+    assert!(err.contains("resumed"), "{err}");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn a_resumed_plant_run_is_checked_against_its_state() {
+    let d = tmp("resume-checks");
+    let out = d.join("run");
+    let state = out.join("learner.gfi");
+    let ok = plant_cmd(&[toy()], &out, 30).output().unwrap();
+    assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
+    let before = std::fs::read(&state).unwrap();
+    let refused = |c: &mut Command, want: &str| {
+        let o = c.output().unwrap();
+        assert_eq!(o.status.code(), Some(1), "{want}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(want), "wanted {want:?} in {err}");
+        assert!(!err.contains("panicked"), "{err}");
+        assert_eq!(std::fs::read(&state).unwrap(), before, "{want}: the state changed");
+    };
+    // Fewer trials than the state holds: the same error as `gfi resume`.
+    refused(&mut plant_cmd(&[toy()], &out, 5), "invalid trials = 5: the state already holds 30");
+    // Another learner than the stored one.
+    refused(
+        plant_cmd(&[toy()], &out, 40).args(["--learner", "rfi"]),
+        "the learner differs from the state's: the state has gfi, this run rfi",
+    );
+    // The same shape and box, but another plant's hello.
+    refused(&mut plant_cmd(&fault_args("renamed", 0), &out, 40), "the plant's hello differs");
+    // `gfi resume` refuses a plant's state (it would throw with the rigid thrower).
+    refused(
+        gfi().args(["resume", "--trials", "40", "--state"]).arg(&state),
+        "resume a state of gfi plant with gfi plant",
+    );
+    // Accepted when asked for: the new hello is stored.
+    let o = plant_cmd(&fault_args("renamed", 0), &out, 32)
+        .args(["--accept-new-plant", "--learner", "gfi"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("the plant's hello changed (name)"));
+    // Any tool reads the state: evaluate (text and JSON) and inspect.
+    let eval = gfi().args(["evaluate", "--state"]).arg(&state).output().unwrap();
+    assert!(eval.status.success(), "{}", String::from_utf8_lossy(&eval.stderr));
+    let text = String::from_utf8_lossy(&eval.stdout);
+    assert!(text.starts_with("iterations 32 entries 32 performance "), "{text}");
+    assert!(text.contains(" m, effort "), "the plant's units: {text}");
+    let json = gfi().args(["evaluate", "--json", "--state"]).arg(&state).output().unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
+    assert_eq!((v["task_dim"].as_u64(), v["action_dim"].as_u64()), (Some(1), Some(4)));
+    assert_eq!(v["info"]["hello"]["name"], "toy thrower, new camera");
+    assert_eq!(v["grid"], serde_json::json!([101]));
+    let inspect = gfi().args(["inspect", "--state"]).arg(&state).output().unwrap();
+    assert!(inspect.status.success());
+    let lines: Vec<serde_json::Value> = String::from_utf8_lossy(&inspect.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 33, "a header and 32 entries");
+    assert_eq!(lines[0]["kind"], "state");
+    assert_eq!(lines[0]["info"]["command"], "plant");
+    let saved = Learner::<1, 4>::from_bytes(&std::fs::read(&state).unwrap()).unwrap();
+    for (i, e) in saved.table().entries().iter().enumerate() {
+        let line = &lines[i + 1];
+        assert_eq!(line["index"].as_u64(), Some(i as u64));
+        let action: Vec<f64> = serde_json::from_value(line["action"].clone()).unwrap();
+        assert_eq!(action, e.action.to_vec(), "entry {i}");
+        match e.result {
+            Some(r) => assert_eq!(line["result"][0].as_f64(), Some(r[0])),
+            None => assert!(line["result"].is_null()),
         }
     }
-    // Finish if the last attempt was killed.
-    assert!(run(&killed).wait().unwrap().success());
-    assert!(kills >= 2, "the run was killed only {kills} times; lengthen it");
-    assert_eq!(std::fs::read(killed.join("learner.gfi")).unwrap(), want);
     std::fs::remove_dir_all(&d).unwrap();
 }

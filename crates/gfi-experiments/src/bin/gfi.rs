@@ -16,7 +16,9 @@ use std::time::Instant;
 use clap::{Parser, Subcommand};
 use gfi_experiments::single::{self, LearnerKind, RunOptions, Task};
 use gfi_experiments::table2::{self, Table2Config};
-use gfi_experiments::{ExperimentError, protocol, puma, report, runner, sim2real};
+use gfi_experiments::{
+    ExperimentError, lock, persist, process, protocol, puma, report, runner, sim2real, state,
+};
 
 /// Exit status for a closed standard output.
 const EXIT_CLOSED_PIPE: u8 = 141;
@@ -111,6 +113,10 @@ enum Command {
         /// Print the configuration the other flags give, as JSON, and exit without running.
         #[arg(long)]
         print_config: bool,
+        /// Replace the results of an earlier run in --out (a directory gfi wrote; nothing else
+        /// is ever replaced).
+        #[arg(long)]
+        force: bool,
         /// The paper's ARE: the frontier's width as a fraction of the range.
         #[arg(long, value_parser = number, allow_negative_numbers = true)]
         are_step: Option<f64>,
@@ -151,6 +157,10 @@ enum Command {
         /// Print the configuration the other flags give, as JSON, and exit without running.
         #[arg(long)]
         print_config: bool,
+        /// Replace the results of an earlier run in --out (a directory gfi wrote; nothing else
+        /// is ever replaced).
+        #[arg(long)]
+        force: bool,
     },
     /// Run one learner on one task and save its state.
     Run {
@@ -193,9 +203,12 @@ enum Command {
         /// Save after every multiple of this many executions in all (seeds included).
         #[arg(long, default_value_t = 50, value_parser = non_negative_integer, allow_negative_numbers = true)]
         checkpoint_every: u64,
-        /// Replace an existing file at --out.
+        /// Replace an existing regular file at --out.
         #[arg(long)]
         force: bool,
+        /// The learner the state must hold (refused if it holds another).
+        #[arg(long, value_parser = parse_learner)]
+        learner: Option<LearnerKind>,
     },
     /// The paper's §4.3: learning on a "real" plant in another process (gfi-reality) with and
     /// without mental practice on a calibrated crude model; writes results.json, report.md and
@@ -229,6 +242,10 @@ enum Command {
         /// Print the configuration as JSON and exit.
         #[arg(long)]
         print_config: bool,
+        /// Replace the results of an earlier run in --out (a directory gfi wrote; nothing else
+        /// is ever replaced).
+        #[arg(long)]
+        force: bool,
     },
     /// Learn on a plant in another process that speaks the plant protocol (JSON lines on its
     /// standard input and output; docs/plant-protocol.md). The state is saved after every
@@ -246,24 +263,43 @@ enum Command {
         /// Output directory (the state goes to DIR/learner.gfi; resumed when it exists).
         #[arg(long, default_value = "target/gfi-plant")]
         out: PathBuf,
-        /// Learner: gfi (ours), gfi-paper, gfi-paper-are, rfi or moore (new runs only).
-        #[arg(long, value_parser = parse_learner, default_value = "gfi")]
-        learner: LearnerKind,
+        /// Learner: gfi (ours, the default), gfi-paper, gfi-paper-are, rfi or moore; when the
+        /// state is resumed, it must be the state's.
+        #[arg(long, value_parser = parse_learner)]
+        learner: Option<LearnerKind>,
         /// Master seed (new runs only).
         #[arg(long, default_value_t = 1, value_parser = non_negative_integer, allow_negative_numbers = true)]
         seed: u64,
         /// Seconds to wait for each answer of the plant before it is killed.
         #[arg(long, default_value_t = 30.0, value_parser = number, allow_negative_numbers = true)]
         timeout: f64,
+        /// Seconds to wait for the plant's hello (it may calibrate or home first).
+        #[arg(long, default_value_t = 300.0, value_parser = number, allow_negative_numbers = true)]
+        hello_timeout: f64,
         /// Uniform random seeds when the plant names no teacher actions.
         #[arg(long, default_value_t = 3, value_parser = count, allow_negative_numbers = true)]
         random_seeds: usize,
         /// Start over, replacing an existing state in DIR.
         #[arg(long)]
         force: bool,
+        /// Resume although the plant's hello differs from the one stored in the state (the
+        /// robot setup changed on purpose); its shape and action box must still be the same.
+        #[arg(long)]
+        accept_new_plant: bool,
     },
-    /// Evaluate a saved learner's table on its task grid.
+    /// Evaluate a saved learner's table (any state, of any shape) on an evenly spaced grid of
+    /// its desired region.
     Evaluate {
+        /// The saved state.
+        #[arg(long)]
+        state: PathBuf,
+        /// Print the evaluation as one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Print a saved state's table as JSON lines: a header (dimensions, region, action box, the
+    /// stored hello or task, the configuration), then one line per entry.
+    Inspect {
         /// The saved state.
         #[arg(long)]
         state: PathBuf,
@@ -300,11 +336,22 @@ fn note_removed_stale(removed: &[PathBuf]) {
     }
 }
 
-/// Prepares an experiment's output directory, saying which stale temporaries it removed.
-fn prepare_out(out: &Path) -> Result<runner::OutputDir, Stop> {
-    let dir = runner::OutputDir::prepare(out)?;
-    note_removed_stale(dir.removed_stale());
-    Ok(dir)
+/// Prepares an experiment's result directory by the rule of every command (see
+/// `persist::prepare_result_dir`) and takes its lock, saying which stale temporaries it removed.
+fn prepare_out(out: &Path, force: bool, what: &str) -> Result<lock::RunLock, Stop> {
+    let (lock, removed) = persist::prepare_result_dir(out, force, what)?;
+    note_removed_stale(&removed);
+    note_stale_lock(&lock);
+    Ok(lock)
+}
+
+fn note_stale_lock(lock: &lock::RunLock) {
+    if let Some(pid) = lock.stale_pid() {
+        note(&format!(
+            "a run killed earlier (PID {pid}) had left its lock in {}; taken over",
+            lock.path().display()
+        ));
+    }
 }
 
 fn print_summary(s: &single::Summary) -> Result<(), Stop> {
@@ -332,6 +379,7 @@ struct Table2Args {
     print_config: bool,
     are_step: Option<f64>,
     seed_elbow_ratio: Option<f64>,
+    force: bool,
 }
 
 fn table2_command(a: Table2Args) -> Result<(), Stop> {
@@ -347,6 +395,7 @@ fn table2_command(a: Table2Args) -> Result<(), Stop> {
         print_config,
         are_step,
         seed_elbow_ratio,
+        force,
     } = a;
     let (out, revision) = (out.as_path(), revision.as_str());
     let mut cfg = match &config {
@@ -378,7 +427,7 @@ fn table2_command(a: Table2Args) -> Result<(), Stop> {
     if print_config {
         return say_config(&cfg);
     }
-    prepare_out(out)?;
+    let _lock = prepare_out(out, force, "gfi table2")?;
     let start = Instant::now();
     let bar = runner::progress_bar(table2::job_count(&cfg), "learner runs");
     let result = runner::in_pool(threads, || table2::run_with_progress(&cfg, &|| bar.inc(1)))?;
@@ -405,6 +454,7 @@ struct PumaArgs {
     threads: Option<usize>,
     config: Option<PathBuf>,
     print_config: bool,
+    force: bool,
 }
 
 fn puma_command(a: PumaArgs) -> Result<(), Stop> {
@@ -432,7 +482,7 @@ fn puma_command(a: PumaArgs) -> Result<(), Stop> {
     if a.print_config {
         return say_config(&cfg);
     }
-    prepare_out(&a.out)?;
+    let _lock = prepare_out(&a.out, a.force, "gfi puma")?;
     let start = Instant::now();
     let bar = runner::progress_bar(puma::job_count(&cfg), "jobs");
     let result = runner::in_pool(a.threads, || puma::run_with_progress(&cfg, &|| bar.inc(1)))?;
@@ -462,6 +512,7 @@ fn run(command: Command) -> Result<(), Stop> {
             print_config,
             are_step,
             seed_elbow_ratio,
+            force,
         } => table2_command(Table2Args {
             quick,
             runs,
@@ -474,6 +525,7 @@ fn run(command: Command) -> Result<(), Stop> {
             print_config,
             are_step,
             seed_elbow_ratio,
+            force,
         }),
         Command::Puma {
             quick,
@@ -485,6 +537,7 @@ fn run(command: Command) -> Result<(), Stop> {
             threads,
             config,
             print_config,
+            force,
         } => puma_command(PumaArgs {
             quick,
             runs,
@@ -495,6 +548,7 @@ fn run(command: Command) -> Result<(), Stop> {
             threads,
             config,
             print_config,
+            force,
         }),
         Command::Run { task, learner, trials, seed, out, checkpoint_every, force } => {
             let opts = RunOptions {
@@ -508,10 +562,43 @@ fn run(command: Command) -> Result<(), Stop> {
             };
             print_summary(&single::run_new(&opts)?)
         }
-        Command::Resume { state, trials, out, checkpoint_every, force } => {
-            print_summary(&single::resume(&state, out.as_deref(), trials, checkpoint_every, force)?)
+        Command::Resume { state, trials, out, checkpoint_every, force, learner } => {
+            print_summary(&single::resume(&single::ResumeOptions {
+                input: state,
+                output: out,
+                trials,
+                checkpoint_every,
+                force,
+                learner,
+            })?)
         }
-        Command::Evaluate { state } => print_summary(&single::evaluate(&state)?),
+        Command::Evaluate { state, json } => {
+            let e = state::evaluate(&state::read_view(&state)?)?;
+            if json {
+                let text = serde_json::to_string(&e)
+                    .map_err(|e| Stop::Failed(format!("cannot encode the evaluation: {e}")))?;
+                return say(&format!("{text}\n"));
+            }
+            let unit = if e.result_unit.is_empty() {
+                String::new()
+            } else {
+                format!(" {}", e.result_unit)
+            };
+            let performance = match &e.performance {
+                Some(p) => format!(
+                    "performance {:.3} (error {:.3}{unit}, effort {:.3})",
+                    p.penalty, p.error, p.effort
+                ),
+                None => "performance none (no successful entry yet)".to_owned(),
+            };
+            say(&format!("iterations {} entries {} {performance}\n", e.iterations, e.entries))
+        }
+        Command::Inspect { state } => {
+            let lines = state::inspect_lines(&state::read_view(&state)?)?;
+            let mut text = lines.join("\n");
+            text.push('\n');
+            say(&text)
+        }
         Command::SimToReal {
             quick,
             runs,
@@ -522,6 +609,7 @@ fn run(command: Command) -> Result<(), Stop> {
             revision,
             config,
             print_config,
+            force,
         } => {
             let mut cfg = match &config {
                 Some(path) => read_config::<sim2real::SimToRealConfig>(path, "a sim-to-real")?,
@@ -557,7 +645,7 @@ fn run(command: Command) -> Result<(), Stop> {
                     reality.program.display()
                 )));
             }
-            prepare_out(&out)?;
+            let _lock = prepare_out(&out, force, "gfi sim-to-real")?;
             let start = Instant::now();
             let bar = runner::progress_bar(sim2real::job_count(&cfg), "runs");
             let result = runner::in_pool(threads, || {
@@ -582,14 +670,12 @@ fn run(command: Command) -> Result<(), Stop> {
             learner,
             seed,
             timeout,
+            hello_timeout,
             random_seeds,
             force,
+            accept_new_plant,
         } => {
-            if !(timeout > 0.0 && timeout <= 1e6) {
-                return Err(Stop::Failed(format!(
-                    "invalid timeout = {timeout}: must be in (0, 1e6] s"
-                )));
-            }
+            let timeouts = protocol::PlantTimeouts::from_secs(hello_timeout, timeout)?;
             let state = out.join("learner.gfi");
             let s = protocol::run(&protocol::PlantRun {
                 program: command,
@@ -598,10 +684,23 @@ fn run(command: Command) -> Result<(), Stop> {
                 state: state.clone(),
                 learner,
                 seed,
-                timeout: std::time::Duration::from_secs_f64(timeout),
+                timeouts,
                 random_seeds,
                 fresh: force,
+                accept_new_plant,
             })?;
+            if let Some(pid) = s.stale_lock {
+                note(&format!(
+                    "a run killed earlier (PID {pid}) had left its lock in {}; taken over",
+                    out.display()
+                ));
+            }
+            if !s.new_plant.is_empty() {
+                note(&format!(
+                    "the plant's hello changed ({}); accepted and stored",
+                    s.new_plant.join(", ")
+                ));
+            }
             if s.resumed {
                 note(&format!("resumed {}", state.display()));
             }
@@ -640,6 +739,13 @@ fn main() -> ExitCode {
             };
         }
     };
+    if matches!(cli.command, Command::Plant { .. } | Command::SimToReal { .. }) {
+        // The plants are process groups of their own: a signal to gfi must end them too.
+        if let Err(e) = process::install_signal_handlers() {
+            note(&format!("error: cannot install the signal handlers: {e}"));
+            return ExitCode::FAILURE;
+        }
+    }
     match run(cli.command) {
         Ok(()) if STDERR_FAILED.load(Ordering::Relaxed) => ExitCode::FAILURE,
         Ok(()) => ExitCode::SUCCESS,

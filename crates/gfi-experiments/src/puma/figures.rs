@@ -19,9 +19,9 @@ fn line(color: usize, dashed: bool) -> Style {
 
 /// The paper's Fig. 3 from the model: the stick (clamp to cup; the arm's links are not drawn)
 /// every 20 ms while the ball is in the cup and after it left, and the ball every 20 ms until
-/// it lands.
-fn shape(p: &Puma) -> Option<Chart> {
-    let l = p.longest.as_ref()?;
+/// it lands. On axes of equal scale in the plotting area the figure's layout leaves.
+fn shape(p: &Puma) -> Result<Option<Chart>, ExperimentError> {
+    let Some(l) = p.longest.as_ref() else { return Ok(None) };
     let mut series = Vec::new();
     let (mut named_in, mut named_out) = (false, false);
     for f in &l.shape {
@@ -49,8 +49,7 @@ fn shape(p: &Puma) -> Option<Chart> {
         style: Style { color: COLORS[1], dashed: false, marker: Marker::Circle },
         kind: Kind::Points,
     });
-    series.extend(equal_aspect_frame(&series));
-    Some(Chart {
+    let mut chart = Chart {
         title: format!(
             "Longest learned throw ({}, run {}): {:.0} mm, {} (model)",
             l.learner.label(),
@@ -63,7 +62,10 @@ fn shape(p: &Puma) -> Option<Chart> {
         x_axis: XAxis::Linear,
         bands: Vec::new(),
         series,
-    })
+    };
+    let frame = equal_aspect_frame(&chart)?;
+    chart.series.extend(frame);
+    Ok(Some(chart))
 }
 
 /// The setpoints of the longest learned throw and of the teachers, as the steps they are.
@@ -186,19 +188,223 @@ pub(crate) fn figure_list(p: &Puma) -> Vec<(String, String)> {
     out
 }
 
-/// Writes every figure into `dir` as PNG and SVG.
-pub(crate) fn write_figures(p: &Puma, dir: &Path) -> Result<(), ExperimentError> {
-    if let Some(c) = shape(p) {
-        render(&c, dir, "shape_longest")?;
+/// Every figure of a run: (file stem, chart), in the order of [`figure_list`].
+fn charts(p: &Puma) -> Result<Vec<(String, Chart)>, ExperimentError> {
+    let mut out = Vec::new();
+    if let Some(c) = shape(p)? {
+        out.push(("shape_longest".into(), c));
     }
     if let Some(c) = velocity_profiles(p) {
-        render(&c, dir, "velocity_profiles")?;
+        out.push(("velocity_profiles".into(), c));
     }
-    render(&learned_range(p), dir, "learned_range")?;
+    out.push(("learned_range".into(), learned_range(p)));
     for i in 0..p.max_throw.len() {
         if let Some(c) = max_throw(p, i) {
-            render(&c, dir, &format!("max_throw_{i}"))?;
+            out.push((format!("max_throw_{i}"), c));
         }
     }
+    Ok(out)
+}
+
+/// Writes every figure into `dir` as PNG and SVG.
+pub(crate) fn write_figures(p: &Puma, dir: &Path) -> Result<(), ExperimentError> {
+    for (stem, chart) in charts(p)? {
+        render(&chart, dir, &stem)?;
+    }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    //! Every PUMA figure, built from a small synthetic run with the real labels (every
+    //! learner, the references, the longest throw, the study at three dampings), keeps its
+    //! legend whole inside the canvas (`crate::plots::tests::assert_whole`).
+
+    use gfi_core::Origin;
+    use thrower_flex::ShapeFrame;
+
+    use super::*;
+    use crate::plots::tests::assert_whole;
+    use crate::puma::Strategy;
+    use crate::puma::{
+        Beyond, LearnerResult, LearnerRun, Longest, MaxThrow, Natural, PumaConfig, PumaLearner,
+        RangeScan, Reference, StudyPoint, Summary, Teacher, Throw, Timing,
+    };
+    use crate::table2::Cell;
+
+    /// A cell of spread ±10 % about `m`.
+    fn cell(m: f64) -> Cell {
+        Cell { mean: m, q25: 0.9 * m, median: m, q75: 1.1 * m }
+    }
+
+    /// A throw landing at `landing` (mm).
+    fn throw(landing: f64) -> Throw {
+        Throw {
+            landing,
+            action: (0..2 * STEPS).map(|k| 0.1 * k as f64).collect(),
+            strategy: Strategy::Whip,
+            effort: 80.0,
+        }
+    }
+
+    /// A reference whose best throw lands at `landing`.
+    fn reference(landing: f64) -> Reference {
+        Reference {
+            best: throw(landing),
+            thrown: 1010,
+            landed: 497,
+            longest_sample: landing,
+            searches: 2,
+        }
+    }
+
+    /// A flexible-PUMA result of the real shapes and labels, with made-up numbers.
+    fn synthetic_puma() -> Puma {
+        let beyond = Beyond {
+            threshold: 3932.0,
+            throws: 10,
+            whips: 5,
+            runs_with_throw: 3,
+            runs_with_whip: 2,
+            reversals: 6,
+            runs_with_reversal: 2,
+        };
+        let learners = PumaLearner::ALL
+            .iter()
+            .map(|&learner| LearnerResult {
+                learner,
+                runs: vec![LearnerRun {
+                    stream: 0,
+                    curve: vec![(0, Some(1650.0)), (100, Some(3000.0)), (200, Some(4313.0))],
+                    range: RangeScan { end: Some(4313.0), goals: 280, mean_effort: Some(60.0) },
+                    hit_share: 0.9,
+                    longest: throw(4400.0),
+                    longest_entry: (150, Origin::LocalLinear),
+                    entries: Vec::new(),
+                }],
+                summary: Summary {
+                    range: cell(4313.0),
+                    runs_without_range: 0,
+                    longest: cell(4400.0),
+                    longest_max: 4600.0,
+                    hit_share: cell(0.9),
+                    effort: cell(60.0),
+                    curve: [0, 50, 100, 150, 200]
+                        .map(|n| (n, cell(1650.0 + 13.0 * n as f64)))
+                        .to_vec(),
+                    beyond_monotone: beyond,
+                    beyond_ramps: beyond,
+                    runs_with_whip: 13,
+                    first_whip: Some(cell(40.0)),
+                    first_whip_origins: vec![(Origin::LocalLinear, 13)],
+                    first_long_whip: None,
+                    strategies: vec![(Strategy::Whip, 100)],
+                    failures: 0,
+                },
+            })
+            .collect();
+        let teachers = [1430.0, 1540.0, 1650.0]
+            .map(|target| Teacher {
+                target,
+                amplitude: 0.3,
+                action: (0..2 * STEPS).map(|k| 0.05 * k as f64).collect(),
+                landing: target,
+                effort: 20.0,
+                release_time: 0.9,
+                landing_time: 1.6,
+            })
+            .to_vec();
+        let frame = |i: usize| ShapeFrame {
+            t: 0.02 * i as f64,
+            nodes: (0..4).map(|k| [0.1 * k as f64, 1.0 + 0.01 * (i * k) as f64]).collect(),
+            ball: [0.3, 1.0],
+            attached: i < 5,
+        };
+        let longest = Longest {
+            learner: PumaLearner::GfiDiagnostic,
+            run: 17,
+            throw: throw(6452.0),
+            entry: (199, Origin::Combination),
+            release_time: 1.1,
+            shape: (0..10).map(frame).collect(),
+            ball_path: (0..30).map(|i| (0.02 * i as f64, [0.2 * i as f64, 1.0])).collect(),
+        };
+        let study = |motion: String| MaxThrow {
+            motion,
+            action: (0..2 * STEPS).map(|k| 0.1 * k as f64).collect(),
+            points: [0.0, 0.02, 0.125]
+                .map(|zeta| StudyPoint {
+                    zeta,
+                    natural: Some(Natural { landing: 4000.0, release_time: 1.02, releases: 2 }),
+                    best_release_time: 1.08,
+                    best_landing: 12_345.0,
+                    curve: (0..60).map(|k| (0.02 * k as f64, 100.0 * k as f64)).collect(),
+                })
+                .to_vec(),
+        };
+        let mut max_throw: Vec<MaxThrow> =
+            teachers.iter().map(|t| study(format!("teacher {:.0} mm", t.target))).collect();
+        max_throw.push(study(format!(
+            "longest learned ({}, {:.0} mm)",
+            longest.learner.label(),
+            longest.throw.landing
+        )));
+        Puma {
+            config: PumaConfig::quick(),
+            model: String::new(),
+            velocity_limits: [3.0, 4.0],
+            teachers,
+            ramp_family: vec![(0.05, Some(300.0)), (1.0, None)],
+            best_monotone: reference(3932.0),
+            random_ceiling: reference(6452.0),
+            learners,
+            longest: Some(longest),
+            max_throw,
+            timing: Timing {
+                threads: 1,
+                learning_wall: 0.0,
+                per_run: Vec::new(),
+                references_wall: 0.0,
+                trials: 0,
+                gfi_ours: 0.0,
+                gfi_paper: 0.0,
+            },
+        }
+    }
+
+    #[test]
+    fn every_puma_figure_keeps_its_legend_whole_inside_the_canvas() {
+        let p = synthetic_puma();
+        let charts = charts(&p).expect("charts");
+        let stems: Vec<String> = figure_list(&p).into_iter().map(|(s, _)| s).collect();
+        assert_eq!(charts.iter().map(|(s, _)| s.clone()).collect::<Vec<_>>(), stems);
+        assert_eq!(charts.len(), 3 + 4);
+        for (stem, chart) in &charts {
+            assert_whole(stem, chart);
+        }
+        // The learned range names both references with their values, on the canvas.
+        let (_, range) = &charts[2];
+        let l = crate::plots::layout(range, (1000, 560)).expect("layout");
+        let ceiling = l.legend.last().expect("entries").lines.concat();
+        assert!(ceiling.ends_with("6452 mm"), "{ceiling}");
+    }
+
+    #[test]
+    fn the_stick_is_drawn_on_equal_scales_in_the_plot_the_layout_leaves() {
+        let p = synthetic_puma();
+        let chart = shape(&p).expect("chart").expect("a longest throw");
+        let l = crate::plots::layout(&chart, (1000, 560)).expect("layout");
+        let (w, h) = l.inner_size();
+        // The frame is the last series: no legend entry, and its corners span the plotting
+        // area at one scale for both axes.
+        let frame = chart.series.last().expect("frame");
+        assert!(frame.name.is_empty());
+        let [(x0, y0), (x1, y1)] = frame.points[..] else { panic!("two corners") };
+        let (sx, sy) = ((x1 - x0) / f64::from(w), (y1 - y0) / f64::from(h));
+        assert!((sx - sy).abs() <= 1e-12 * sx.abs(), "{sx} vs {sy}");
+        // Adding it left the layout as it was.
+        let mut bare = chart.clone();
+        bare.series.pop();
+        assert_eq!(crate::plots::layout(&bare, (1000, 560)).expect("layout"), l);
+    }
 }

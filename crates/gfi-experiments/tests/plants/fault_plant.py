@@ -8,12 +8,28 @@ trial, which it answers with FAULT: crash (exit 3 without answering), hang (neve
 garbage (a line that is not JSON), wrong-id (the id plus one), nan (a NaN result, which
 JSON cannot carry: the token NaN), null (a null result), long-line (2 MiB without a newline),
 error (the plant's own failure, a valid answer). FAULT may also be bad-hello (protocol 99),
-no-hello (exit at once) or silent-hello (never say hello).
+no-hello (exit at once), silent-hello (never say hello) renamed (the same plant under another
+name), or deaf (say hello, start a helper
+process (in its process group), ignore SIGTERM and never read its input: a plant that only
+the end of its whole process group stops).
+
+With the environment variable GFI_TEST_PIDS set to a path, the plant appends its PID (and the
+deaf plant its helper's) to that file, one per line, before it says hello.
 """
 import importlib.util
 import json
+import os
+import signal
+import subprocess
 import sys
 import time
+
+
+def record_pid(pid):
+    path = os.environ.get("GFI_TEST_PIDS")
+    if path:
+        with open(path, "a") as f:
+            f.write(f"{pid}\n")
 
 
 def main():
@@ -21,13 +37,22 @@ def main():
     spec = importlib.util.spec_from_file_location("toy_plant", path)
     toy = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(toy)
+    record_pid(os.getpid())
     if fault == "no-hello":
         sys.exit(2)
+    if fault == "deaf":
+        helper = subprocess.Popen(["sleep", "3600"])
+        record_pid(helper.pid)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        print(json.dumps(toy.HELLO), flush=True)
+        time.sleep(3600)
     if fault == "silent-hello":
         time.sleep(3600)
     hello = dict(toy.HELLO)
     if fault == "bad-hello":
         hello["protocol"] = 99
+    if fault == "renamed":
+        hello["name"] = "toy thrower, new camera"
     print(json.dumps(hello), flush=True)
     trials = 0
     for line in sys.stdin:
