@@ -6,6 +6,13 @@
 //! colour blindness); interquartile bands; a log axis with ticks at decades; integer ticks for
 //! step axes; and the legend in a panel of its own beside the plot, never over the data.
 //!
+//! Every text is measured in the embedded font before anything is drawn ([`layout`], a pure
+//! function of the chart's texts and the canvas): the title shrinks and then wraps to the
+//! figure's width; the legend panel widens to its longest label (within a share of the canvas),
+//! labels that would still not fit wrap at spaces (or between letters), and a legend too tall
+//! shrinks its font to a floor and then takes columns. Nothing is cut or runs off the canvas,
+//! in PNG or SVG; a legend that cannot fit is an error, not an overflow.
+//!
 //! For the flexible PUMA (`crate::puma`): the stick's shape with the ball's path on equal
 //! scales, joint-velocity profiles as steps, the learned range against iterations, and the
 //! max-throw study's distance against release time.
@@ -318,7 +325,7 @@ impl LegendBox {
     }
 }
 
-/// A block of text lines, centred or left-aligned, in canvas pixels.
+/// A block of text lines (the title, each line centred on the canvas), in canvas pixels.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct TextBlock {
     /// Font size (pixels).

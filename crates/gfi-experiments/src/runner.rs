@@ -44,7 +44,7 @@ pub fn in_pool<R: Send>(
         rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build().map_err(|e| {
             ExperimentError::InvalidSetting {
                 name: "threads",
-                value: format!("{threads:?}"),
+                value: threads.map_or_else(|| "one per core".to_owned(), |t| t.to_string()),
                 reason: format!("cannot start the worker pool: {e}"),
             }
         })?;
