@@ -257,6 +257,18 @@ fn resume_writes_to_out_keeps_the_input_and_says_where_it_saved() {
         String::from_utf8_lossy(&inplace.stderr)
             .contains(&format!("state saved to {}", input.display()))
     );
+    // Another learner than the stored one is refused, the stored one accepted.
+    let other = gfi()
+        .args(["resume", "--trials", "45", "--learner", "moore", "--state"])
+        .arg(&input)
+        .output()
+        .unwrap();
+    assert_eq!(other.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&other.stderr);
+    assert!(
+        err.contains("the learner differs from the state's: the state has gfi, this run moore"),
+        "{err}"
+    );
     // Fewer trials than the state holds is refused.
     let fewer = gfi().args(["resume", "--trials", "5", "--state"]).arg(&input).output().unwrap();
     assert_eq!(fewer.status.code(), Some(1));

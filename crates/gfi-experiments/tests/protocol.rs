@@ -381,6 +381,11 @@ fn a_resumed_plant_run_is_checked_against_its_state() {
     );
     // The same shape and box, but another plant's hello.
     refused(&mut plant_cmd(&fault_args("renamed", 0), &out, 40), "the plant's hello differs");
+    // Another action box: refused even with --accept-new-plant (the learner's box is fixed).
+    refused(
+        plant_cmd(&fault_args("wide-box", 0), &out, 40).arg("--accept-new-plant"),
+        "the plant's action box differs from the state's",
+    );
     // `gfi resume` refuses a plant's state (it would throw with the rigid thrower).
     refused(
         gfi().args(["resume", "--trials", "40", "--state"]).arg(&state),

@@ -9,7 +9,7 @@ garbage (a line that is not JSON), wrong-id (the id plus one), nan (a NaN result
 JSON cannot carry: the token NaN), null (a null result), long-line (2 MiB without a newline),
 error (the plant's own failure, a valid answer). FAULT may also be bad-hello (protocol 99),
 no-hello (exit at once), silent-hello (never say hello) renamed (the same plant under another
-name), or deaf (say hello, start a helper
+name), wide-box (another action box), or deaf (say hello, start a helper
 process (in its process group), ignore SIGTERM and never read its input: a plant that only
 the end of its whole process group stops).
 
@@ -53,6 +53,8 @@ def main():
         hello["protocol"] = 99
     if fault == "renamed":
         hello["name"] = "toy thrower, new camera"
+    if fault == "wide-box":
+        hello["action_upper"] = [3.0] * len(hello["action_upper"])
     print(json.dumps(hello), flush=True)
     trials = 0
     for line in sys.stdin:
