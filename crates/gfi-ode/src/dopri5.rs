@@ -71,14 +71,14 @@ pub enum Tolerance {
 
 impl Tolerance {
     #[inline(always)]
-    fn at(&self, i: usize) -> f64 {
+    pub(crate) fn at(&self, i: usize) -> f64 {
         match self {
             Tolerance::Scalar(v) => *v,
             Tolerance::PerComponent(v) => v[i],
         }
     }
 
-    fn check(&self, name: &'static str, dim: usize) -> Result<(), OdeError> {
+    pub(crate) fn check(&self, name: &'static str, dim: usize) -> Result<(), OdeError> {
         let values: &[f64] = match self {
             Tolerance::Scalar(v) => std::slice::from_ref(v),
             Tolerance::PerComponent(v) => {

@@ -85,6 +85,41 @@ pub enum OdeError {
         /// The last estimate of h times the dominant eigenvalue.
         h_lambda: f64,
     },
+    /// The iteration matrix of the implicit integrator (I/(hγ) − J, or its complex partner) had an
+    /// exact zero pivot this many times in the solve (Hairer's RADAU5 IDID = −4: 5 times).
+    #[error("iteration matrix repeatedly singular ({count} times) at t = {t} with h = {h:e}")]
+    SingularIterationMatrix {
+        /// Time of the last accepted step.
+        t: f64,
+        /// The step size at the last failure.
+        h: f64,
+        /// How many LU factorisations failed in the solve.
+        count: u32,
+    },
+    /// The simplified Newton iteration of the implicit integrator failed (diverged, or did not
+    /// converge in its iteration limit) on this many attempts in a row, each after halving the
+    /// step. Our guard; Hairer's RADAU5 halves until the step underflows.
+    #[error("Newton iteration failed on {failures} attempts in a row at t = {t} (last h = {h:e})")]
+    NewtonFailed {
+        /// Time of the last accepted step.
+        t: f64,
+        /// The last step size tried.
+        h: f64,
+        /// Consecutive failed attempts.
+        failures: u32,
+    },
+    /// The Jacobian (analytic, or by finite differences) has a NaN or infinite entry.
+    #[error("non-finite Jacobian at t = {t}: entry ({row}, {col}) = {value}")]
+    NonFiniteJacobian {
+        /// Time of evaluation.
+        t: f64,
+        /// Row (component of f).
+        row: usize,
+        /// Column (component of y).
+        col: usize,
+        /// Its value.
+        value: f64,
+    },
     /// The Jacobian is singular to working precision.
     #[error("singular Jacobian at Newton iteration {iteration} (smallest pivot {pivot:e})")]
     SingularJacobian {

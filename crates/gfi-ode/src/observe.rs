@@ -21,24 +21,60 @@ pub enum Control {
     StopAt(f64),
 }
 
-/// Hairer's continuous extension (CONTD5) of one accepted step: a polynomial of degree 4 in
-/// θ = (t − t_old)/h, with no extra right-hand-side calls.
+/// Which interpolant a [`Dense`] holds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum DenseKind {
+    /// Hairer's CONTD5 (DOPRI5): degree 4 in θ = (t − t_old)/h.
+    Contd5,
+    /// Hairer's CONTR5 (RADAU5): the collocation polynomial of degree 3 in s = (t − t_end)/h,
+    /// with its nodes c1 − 1 and c2 − 1.
+    Contr5 { c1m1: f64, c2m1: f64 },
+}
+
+/// The continuous extension of one accepted step, with no extra right-hand-side calls:
+/// Hairer's CONTD5 for [`crate::Dopri5`] (a polynomial of degree 4 in θ = (t − t_old)/h), or
+/// his CONTR5 for [`crate::Radau5`] (the collocation polynomial of degree 3 through the step's
+/// start and its three Radau nodes).
 #[derive(Debug, Clone)]
 pub struct Dense<S> {
     pub(crate) cont: [S; 5],
     pub(crate) t_old: f64,
     pub(crate) h: f64,
+    pub(crate) kind: DenseKind,
 }
 
 impl<S: State> Dense<S> {
     pub(crate) fn new(template: &S) -> Self {
-        Self { cont: std::array::from_fn(|_| template.clone()), t_old: 0.0, h: 0.0 }
+        Self {
+            cont: std::array::from_fn(|_| template.clone()),
+            t_old: 0.0,
+            h: 0.0,
+            kind: DenseKind::Contd5,
+        }
+    }
+
+    /// RADAU5's CONTR5 polynomial: `cont[0]` is the state at the step's end, `cont[1..4]` the
+    /// divided differences of the collocation polynomial (`cont[4]` is unused).
+    pub(crate) fn new_contr5(template: &S, c1m1: f64, c2m1: f64) -> Self {
+        Self { kind: DenseKind::Contr5 { c1m1, c2m1 }, ..Self::new(template) }
     }
 
     /// Writes the interpolated state at `t` into `out`. Meant for `t` inside the step; outside
     /// it extrapolates. A runtime-sized `out` of another length gets the common prefix.
     #[inline]
     pub fn eval_into(&self, t: f64, out: &mut S) {
+        if let DenseKind::Contr5 { c1m1, c2m1 } = self.kind {
+            // CONTR5: s = (x − XSOL)/HSOL with XSOL = t_old + h, the step's end.
+            let s = (t - (self.t_old + self.h)) / self.h;
+            let [c0, c1, c2, c3, _] = &self.cont;
+            let (c0, c1, c2, c3) = (c0.as_slice(), c1.as_slice(), c2.as_slice(), c3.as_slice());
+            let out = out.as_mut_slice();
+            let n = out.len().min(c0.len());
+            for i in 0..n {
+                out[i] = c0[i] + s * (c1[i] + (s - c2m1) * (c2[i] + (s - c1m1) * c3[i]));
+            }
+            return;
+        }
         let theta = (t - self.t_old) / self.h;
         let theta1 = 1.0 - theta;
         let [c1, c2, c3, c4, c5] = &self.cont;

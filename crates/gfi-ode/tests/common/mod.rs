@@ -2,6 +2,8 @@
 //! r²·√r²), and the fixture loader.
 #![allow(dead_code, unreachable_pub, clippy::excessive_precision)]
 
+pub mod stiff;
+
 use std::path::PathBuf;
 
 pub const AMU: f64 = 0.012277471;
