@@ -20,6 +20,12 @@ tasks:
                      the flexible PUMA (§3.2, §4.2) on thrower-flex: builds gfi-experiments in
                      release and runs it; writes DIR/results.json, report.md and the figures
                      (default target/puma, or target/puma-quick)
+  tails [--quick] [--runs N] [--out DIR] [--force]
+                     tails and asymptotes: every learner for many seeds on Table 2's rows and the
+                     benchmark family at budgets 100 to 5000 (mean, median, p90, worst seed
+                     against the known optimum); builds gfi-experiments in release and runs it;
+                     writes DIR/results.json, report.md, the figures and the worst seeds'
+                     learners (default target/tails, or target/tails-quick)
   regress [--only S] the quick variants (Table 2, sim-to-real, PUMA) against fixtures/*_quick.json
                      (S: table2, sim2real or puma, to check one)
   bless [--only S]   rewrites those fixtures from quick runs (the only writer)
@@ -47,6 +53,7 @@ fn main() -> ExitCode {
     match task {
         Some("reproduce-table2") => experiment("table2", rest),
         Some("reproduce-puma") => experiment("puma", rest),
+        Some("tails") => experiment("tails", rest),
         Some("regress") => match regress::only(rest) {
             Ok(only) => regress::regress(only.as_deref()),
             Err(e) => usage(&e),

@@ -4,6 +4,9 @@
 //! - [`table2`]: the paper's Table 2 (rigid throwers; Opt, GFI with and without range
 //!   expansion, RFI, Moore, RFI catch-up), many seeds per cell, parallel and bit-reproducible.
 //! - [`report`]: the JSON results file and the Markdown report beside the paper's numbers.
+//! - [`family`]: a benchmark family of redundant plants whose optimum is known in closed form.
+//! - [`tails`]: every learner for many seeds at a ladder of budgets on Table 2's rows and the
+//!   family: mean, median, 90th percentile and worst seed against the optimum.
 //! - [`puma`]: the flexible PUMA (§3.2, §4.2) on `thrower-flex`: GFI, Moore and RFI from three
 //!   teacher throws into a range not known in advance, the whip, the max-throw study.
 //! - [`plots`]: learning curves, effort against distance, action profiles (PNG and SVG).
@@ -19,6 +22,7 @@
 //! - [`state`]: what any tool reads from any state (the stored hello, inspect, evaluate).
 
 mod error;
+pub mod family;
 pub mod lock;
 pub mod persist;
 pub mod plots;
@@ -31,5 +35,6 @@ pub mod sim2real;
 pub mod single;
 pub mod state;
 pub mod table2;
+pub mod tails;
 
 pub use error::ExperimentError;

@@ -17,7 +17,7 @@ use clap::{Parser, Subcommand};
 use gfi_experiments::single::{self, LearnerKind, RunOptions, Task};
 use gfi_experiments::table2::{self, Table2Config};
 use gfi_experiments::{
-    ExperimentError, lock, persist, process, protocol, puma, report, runner, sim2real, state,
+    ExperimentError, lock, persist, process, protocol, puma, report, runner, sim2real, state, tails,
 };
 
 /// Exit status for a closed standard output.
@@ -144,6 +144,41 @@ enum Command {
         seed: Option<u64>,
         /// Output directory (created; checked writable before the run starts).
         #[arg(long, default_value = "target/puma")]
+        out: PathBuf,
+        /// Revision recorded in the report.
+        #[arg(long, default_value = "unknown")]
+        revision: String,
+        /// Worker threads; 0 or absent: one per core. Results do not depend on it.
+        #[arg(long, value_parser = count, allow_negative_numbers = true)]
+        threads: Option<usize>,
+        /// The whole configuration as JSON (see --print-config), before the flags above.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Print the configuration the other flags give, as JSON, and exit without running.
+        #[arg(long)]
+        print_config: bool,
+        /// Replace the results of an earlier run in --out (a directory gfi wrote; nothing else
+        /// is ever replaced).
+        #[arg(long)]
+        force: bool,
+    },
+    /// Tails and asymptotes: every learner for many seeds on Table 2's rows and the benchmark
+    /// family, performance at a ladder of budgets (mean, median, p90, worst seed, against the
+    /// known optimum); writes results.json, report.md, the figures and the worst seeds'
+    /// learners into the output directory and prints the report.
+    Tails {
+        /// The quick variant (3 seeds, budgets 20/50/100, one Table 2 row, two family
+        /// members); with --config, the file's settings at its seeds and budgets.
+        #[arg(long)]
+        quick: bool,
+        /// Seeds per task and learner (overrides the variant's).
+        #[arg(long, value_parser = count, allow_negative_numbers = true)]
+        runs: Option<usize>,
+        /// Master seed.
+        #[arg(long, value_parser = non_negative_integer, allow_negative_numbers = true)]
+        seed: Option<u64>,
+        /// Output directory (created; checked writable before the run starts).
+        #[arg(long, default_value = "target/tails")]
         out: PathBuf,
         /// Revision recorded in the report.
         #[arg(long, default_value = "unknown")]
@@ -498,6 +533,60 @@ fn puma_command(a: PumaArgs) -> Result<(), Stop> {
     Ok(())
 }
 
+/// The settings of `gfi tails`.
+struct TailsArgs {
+    quick: bool,
+    runs: Option<usize>,
+    seed: Option<u64>,
+    out: PathBuf,
+    revision: String,
+    threads: Option<usize>,
+    config: Option<PathBuf>,
+    print_config: bool,
+    force: bool,
+}
+
+fn tails_command(a: TailsArgs) -> Result<(), Stop> {
+    let mut cfg = match &a.config {
+        Some(path) => read_config::<tails::TailsConfig>(path, "a tails")?,
+        None if a.quick => tails::TailsConfig::quick(),
+        None => tails::TailsConfig::full(),
+    };
+    if a.quick && a.config.is_some() {
+        // As for Table 2: the file's settings at the quick variant's counts.
+        let q = tails::TailsConfig::quick();
+        (cfg.runs, cfg.budgets) = (q.runs, q.budgets);
+    }
+    if let Some(r) = a.runs {
+        cfg.runs = r;
+    }
+    if let Some(s) = a.seed {
+        cfg.master_seed = s;
+    }
+    // Settings first, then the directory, then the run.
+    cfg.validate()?;
+    if a.print_config {
+        return say_config(&cfg);
+    }
+    let _lock = prepare_out(&a.out, a.force, "gfi tails")?;
+    let start = Instant::now();
+    let bar = runner::progress_bar(tails::job_count(&cfg), "learner runs");
+    let result = runner::in_pool(a.threads, || {
+        tails::run_with_progress(&cfg, Some(&a.out), &|| bar.inc(1))
+    })?;
+    bar.finish_and_clear();
+    let t = result?;
+    let wall = start.elapsed().as_secs_f64();
+    tails::write_outputs(&t, &a.out, &a.revision, wall)?;
+    say(&tails::markdown(&t, &a.revision, wall))?;
+    note(&format!(
+        "wrote {d}/results.json, {d}/report.md, the figures and the worst seeds' states in \
+         {wall:.1} s",
+        d = a.out.display()
+    ));
+    Ok(())
+}
+
 fn run(command: Command) -> Result<(), Stop> {
     match command {
         Command::Table2 {
@@ -542,6 +631,27 @@ fn run(command: Command) -> Result<(), Stop> {
             quick,
             runs,
             iterations,
+            seed,
+            out,
+            revision,
+            threads,
+            config,
+            print_config,
+            force,
+        }),
+        Command::Tails {
+            quick,
+            runs,
+            seed,
+            out,
+            revision,
+            threads,
+            config,
+            print_config,
+            force,
+        } => tails_command(TailsArgs {
+            quick,
+            runs,
             seed,
             out,
             revision,
