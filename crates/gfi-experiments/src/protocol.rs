@@ -688,7 +688,8 @@ fn run_shaped<const N: usize, const M: usize>(
     seed(&mut learner, &mut plant, run.random_seeds, &run.state)?;
     drive(&mut learner, &mut plant, run.trials, &run.state)?;
     let region = learner.config().region.clone();
-    let counts: [usize; N] = std::array::from_fn(|k| if N == 1 { 101 } else { [26, 13][k.min(1)] });
+    let spec = crate::state::grid_counts(N);
+    let counts: [usize; N] = std::array::from_fn(|k| spec[k]);
     let grid = gfi_core::query::grid(&region, counts)?;
     let performance =
         gfi_core::query::performance(learner.table(), &grid, &gfi_core::Penalty::default())?;

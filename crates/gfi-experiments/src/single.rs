@@ -169,8 +169,8 @@ fn config_for<const A: usize>(
 
 fn grid_for<const N: usize>(region: &Region) -> Result<Vec<[f64; N]>, ExperimentError> {
     // The spec's grids: 101 goals in 1-d, 26 × 13 in 2-d.
-    let counts: [usize; N] =
-        std::array::from_fn(|k| if N == 1 { 101 } else { [26, 13, 13][k.min(2)] });
+    let spec = crate::state::grid_counts(N);
+    let counts: [usize; N] = std::array::from_fn(|k| spec[k]);
     Ok(query::grid(region, counts)?)
 }
 

@@ -401,6 +401,21 @@ fn print_summary(s: &single::Summary) -> Result<(), Stop> {
     Ok(())
 }
 
+/// Runs an experiment in a worker pool of `threads` behind a progress bar of `jobs` `unit`
+/// (`run` gets the bar's tick), and returns its result with the wall time in seconds.
+fn timed<T: Send>(
+    threads: Option<usize>,
+    jobs: u64,
+    unit: &str,
+    run: impl FnOnce(&(dyn Fn() + Sync)) -> Result<T, ExperimentError> + Send,
+) -> Result<(T, f64), Stop> {
+    let start = Instant::now();
+    let bar = runner::progress_bar(jobs, unit);
+    let result = runner::in_pool(threads, || run(&|| bar.inc(1)))?;
+    bar.finish_and_clear();
+    Ok((result?, start.elapsed().as_secs_f64()))
+}
+
 /// The settings of `gfi table2`.
 struct Table2Args {
     quick: bool,
@@ -463,12 +478,9 @@ fn table2_command(a: Table2Args) -> Result<(), Stop> {
         return say_config(&cfg);
     }
     let _lock = prepare_out(out, force, "gfi table2")?;
-    let start = Instant::now();
-    let bar = runner::progress_bar(table2::job_count(&cfg), "learner runs");
-    let result = runner::in_pool(threads, || table2::run_with_progress(&cfg, &|| bar.inc(1)))?;
-    bar.finish_and_clear();
-    let table = result?;
-    let wall = start.elapsed().as_secs_f64();
+    let (table, wall) = timed(threads, table2::job_count(&cfg), "learner runs", |progress| {
+        table2::run_with_progress(&cfg, progress)
+    })?;
     report::write_outputs(&table, out, revision, wall)?;
     say(&report::markdown(&table, revision, wall))?;
     note(&format!(
@@ -518,12 +530,9 @@ fn puma_command(a: PumaArgs) -> Result<(), Stop> {
         return say_config(&cfg);
     }
     let _lock = prepare_out(&a.out, a.force, "gfi puma")?;
-    let start = Instant::now();
-    let bar = runner::progress_bar(puma::job_count(&cfg), "jobs");
-    let result = runner::in_pool(a.threads, || puma::run_with_progress(&cfg, &|| bar.inc(1)))?;
-    bar.finish_and_clear();
-    let p = result?;
-    let wall = start.elapsed().as_secs_f64();
+    let (p, wall) = timed(a.threads, puma::job_count(&cfg), "jobs", |progress| {
+        puma::run_with_progress(&cfg, progress)
+    })?;
     puma::write_outputs(&p, &a.out, &a.revision, wall)?;
     say(&puma::markdown(&p, &a.revision, wall))?;
     note(&format!(
@@ -569,14 +578,9 @@ fn tails_command(a: TailsArgs) -> Result<(), Stop> {
         return say_config(&cfg);
     }
     let _lock = prepare_out(&a.out, a.force, "gfi tails")?;
-    let start = Instant::now();
-    let bar = runner::progress_bar(tails::job_count(&cfg), "learner runs");
-    let result = runner::in_pool(a.threads, || {
-        tails::run_with_progress(&cfg, Some(&a.out), &|| bar.inc(1))
+    let (t, wall) = timed(a.threads, tails::job_count(&cfg), "learner runs", |progress| {
+        tails::run_with_progress(&cfg, Some(&a.out), progress)
     })?;
-    bar.finish_and_clear();
-    let t = result?;
-    let wall = start.elapsed().as_secs_f64();
     tails::write_outputs(&t, &a.out, &a.revision, wall)?;
     say(&tails::markdown(&t, &a.revision, wall))?;
     note(&format!(
@@ -756,14 +760,9 @@ fn run(command: Command) -> Result<(), Stop> {
                 )));
             }
             let _lock = prepare_out(&out, force, "gfi sim-to-real")?;
-            let start = Instant::now();
-            let bar = runner::progress_bar(sim2real::job_count(&cfg), "runs");
-            let result = runner::in_pool(threads, || {
-                sim2real::run_with_progress(&cfg, &reality, &|| bar.inc(1))
+            let (t, wall) = timed(threads, sim2real::job_count(&cfg), "runs", |progress| {
+                sim2real::run_with_progress(&cfg, &reality, progress)
             })?;
-            bar.finish_and_clear();
-            let t = result?;
-            let wall = start.elapsed().as_secs_f64();
             sim2real::write_outputs(&t, &out, &revision, wall)?;
             say(&sim2real::markdown(&t, &revision, wall))?;
             note(&format!(
