@@ -75,11 +75,15 @@ pub enum GfiError {
     #[error("not a gfi learner state (bad magic bytes)")]
     BadMagic,
     /// A saved state has a format version this build cannot read.
-    #[error("unsupported learner state version {found} (this build reads version {supported})")]
+    #[error(
+        "unsupported learner state version {found} (this build reads versions {} to {supported})",
+        crate::persist::OLDEST_FORMAT_VERSION
+    )]
     UnsupportedVersion {
         /// Version in the file.
         found: u32,
-        /// Version this build reads.
+        /// The newest version this build reads (and the one it writes); it reads back to
+        /// [`crate::OLDEST_FORMAT_VERSION`].
         supported: u32,
     },
     /// A saved state is shorter than its header says.
@@ -165,20 +169,22 @@ pub enum GfiError {
         /// Why it is refused.
         reason: &'static str,
     },
-    /// `record` got an id that was never proposed (or is newer than the pending one).
-    #[error("no proposal {id} (pending: {pending:?})")]
+    /// `record` got an id that was never proposed (newer than every id issued, or 0 with
+    /// nothing pending).
+    #[error("no proposal {id} (oldest pending: {pending:?})")]
     UnknownProposal {
         /// The id given.
         id: u64,
-        /// The pending proposal's id, if any.
+        /// The oldest pending proposal's id, if any.
         pending: Option<u64>,
     },
-    /// `record` got an id older than the pending proposal's that was never recorded.
+    /// `record` got an id that no proposal has and that is older than the pending ones (id 0;
+    /// every issued id is either pending or recorded).
     #[error("proposal {id} is stale: proposal {pending} is pending")]
     StaleProposal {
         /// The id given.
         id: u64,
-        /// The pending proposal's id.
+        /// The oldest pending proposal's id.
         pending: u64,
     },
     /// `record` got an id whose outcome is already stored.
@@ -190,7 +196,7 @@ pub enum GfiError {
     /// An operation that executes its own trial was called while a proposal is pending.
     #[error("proposal {id} is pending: record its outcome first")]
     ProposalPending {
-        /// The pending proposal's id.
+        /// The (oldest) pending proposal's id.
         id: u64,
     },
 }

@@ -509,6 +509,9 @@ impl LearnerConfig {
 pub struct StepReport<const N: usize, const M: usize> {
     /// Iterations completed, this one included (seeds count as iterations).
     pub iteration: u64,
+    /// The proposal's id ([`Proposal::id`]; a seed's is its iteration). Equal to `iteration`
+    /// unless several proposals were pending.
+    pub id: u64,
     /// The goal (RFI and seeds have none).
     pub goal: Option<[f64; N]>,
     /// The action executed.
@@ -550,8 +553,9 @@ pub struct Learner<const N: usize, const M: usize> {
     search_scratch: SearchScratch,
     neighbours: Vec<(f64, u32)>,
     local_points: Vec<([f64; M], [f64; N], f64)>,
-    /// The proposal waiting for its outcome (saved with the state).
-    pub(crate) pending: Option<Pending<N, M>>,
+    /// The proposals waiting for their outcomes, in increasing id order (saved with the
+    /// state).
+    pub(crate) pending: Vec<Pending<N, M>>,
     /// A goal whose lookup check missed ([`InsideGoals::VerifyLookup`]): the next goal
     /// inside the range (saved with the state).
     pub(crate) hole: Option<[f64; N]>,
@@ -559,11 +563,13 @@ pub struct Learner<const N: usize, const M: usize> {
     pub(crate) metadata: Option<String>,
 }
 
-/// A trial proposed and not yet recorded: what [`Learner::propose`] returns.
+/// A trial proposed and not yet recorded: what [`Learner::propose`] and
+/// [`Learner::propose_batch`] return.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Proposal<const N: usize, const M: usize> {
-    /// The id to pass to [`Learner::record`]: the number of executions the table will hold
-    /// once this one is recorded (seeds included).
+    /// The id to pass to [`Learner::record`]. Ids increase by one with every proposal; with one
+    /// proposal pending at a time it is the number of executions the table will hold once
+    /// this one is recorded (seeds included).
     pub id: u64,
     /// The action to execute.
     pub action: [f64; M],
@@ -575,6 +581,10 @@ pub struct Proposal<const N: usize, const M: usize> {
     pub log_p: Option<f64>,
     /// Number of candidates screened.
     pub candidates: usize,
+    /// The stored entry the trial's candidates were built around (GFI: the goal's best entry
+    /// not already the source of another pending proposal, when the pool has one; Moore: the
+    /// entry nearest the goal), if any.
+    pub source: Option<usize>,
 }
 
 /// The learner's record of a pending proposal: the proposal and the nearest stored action the
@@ -592,6 +602,11 @@ pub(crate) struct Pending<const N: usize, const M: usize> {
     /// Whether the trial checks the operation-mode lookup for `goal`
     /// ([`InsideGoals::VerifyLookup`]).
     pub(crate) checks_lookup: bool,
+    /// The entry the candidates were built around ([`Proposal::source`]).
+    pub(crate) source: Option<usize>,
+    /// The screen's predicted effort of the action, when screened: what the learner believes
+    /// the trial will cost while it is in flight (the goal choice of the next proposals).
+    pub(crate) predicted_effort: Option<f64>,
 }
 
 impl<const N: usize, const M: usize> Pending<N, M> {
@@ -603,6 +618,7 @@ impl<const N: usize, const M: usize> Pending<N, M> {
             origin: self.origin,
             log_p: self.log_p,
             candidates: self.candidates,
+            source: self.source,
         }
     }
 }
@@ -720,7 +736,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             search_scratch: SearchScratch::default(),
             neighbours: Vec::new(),
             local_points: Vec::new(),
-            pending: None,
+            pending: Vec::new(),
             hole: None,
             metadata: None,
         })
@@ -887,7 +903,27 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             candidates: 0,
             nearest: None,
             checks_lookup: false,
+            source: None,
+            predicted_effort: None,
         }
+    }
+
+    /// `ProposalPending` (with the oldest pending id) while any proposal is pending: the
+    /// refusal of every call that executes or stores a trial of its own.
+    fn none_pending(&self) -> Result<(), GfiError> {
+        match self.pending.first() {
+            Some(p) => Err(GfiError::ProposalPending { id: p.id }),
+            None => Ok(()),
+        }
+    }
+
+    /// The id the next proposal gets: one more than the last issued. Every proposal adds one to
+    /// `iteration + pending`, every record moves one from pending to the iterations, and seeds
+    /// (stored only while nothing is pending) add one to the iterations, so ids are issued in
+    /// increasing order and never twice; with one proposal pending at a time it is
+    /// `iteration + 1`.
+    fn next_id(&self) -> u64 {
+        self.iteration + self.pending.len() as u64 + 1
     }
 
     /// Executes a seed action and stores the trial.
@@ -985,6 +1021,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         self.iteration += 1;
         Ok(StepReport {
             iteration: self.iteration,
+            id: p.id,
             goal: p.goal,
             action,
             origin: p.origin,
@@ -1004,11 +1041,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         for a in actions {
             self.check_action(a)?;
         }
-        if self.pending.is_some() {
-            return Err(GfiError::ProposalPending {
-                id: self.pending.as_ref().map_or(0, |p| p.id),
-            });
-        }
+        self.none_pending()?;
         for a in actions {
             self.execute_seed(plant, *a)?;
         }
@@ -1020,9 +1053,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
     /// without a teacher. They count as iterations and are stored as seeds.
     pub fn seed_random<P: Plant<N, M>>(&mut self, plant: &mut P, n: usize) -> Result<(), GfiError> {
         limits::at_most("random seeds", self.table.len().saturating_add(n), limits::MAX_ENTRIES)?;
-        if let Some(p) = &self.pending {
-            return Err(GfiError::ProposalPending { id: p.id });
-        }
+        self.none_pending()?;
         for _ in 0..n {
             let a = self.uniform_action();
             self.execute_seed(plant, a)?;
@@ -1048,9 +1079,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         outcome: Result<Outcome<N>, PlantFailure>,
     ) -> Result<StepReport<N, M>, GfiError> {
         self.check_action(&action)?;
-        if let Some(p) = &self.pending {
-            return Err(GfiError::ProposalPending { id: p.id });
-        }
+        self.none_pending()?;
         limits::at_most("table entries", self.table.len() + 1, limits::MAX_ENTRIES)?;
         let p = self.seed_trial(action);
         self.store(&p, outcome)
@@ -1071,35 +1100,13 @@ impl<const N: usize, const M: usize> Learner<N, M> {
     /// its gradient, if it has them (its `execute` is not called); [`Learner::propose_blind`]
     /// needs none. A proposal stays pending until it is recorded, and it is part of the saved
     /// state: asking again returns the same proposal (so a crash between propose and record
-    /// neither loses nor duplicates a trial).
+    /// neither loses nor duplicates a trial). With several proposals pending
+    /// ([`Learner::propose_batch`]) it returns the oldest.
     pub fn propose<P: Plant<N, M>>(&mut self, model: &P) -> Result<Proposal<N, M>, GfiError> {
-        if let Some(p) = &self.pending {
+        if let Some(p) = self.pending.first() {
             return Ok(p.public());
         }
-        limits::at_most("table entries", self.table.len() + 1, limits::MAX_ENTRIES)?;
-        let pending = match &self.config.method {
-            Method::Rfi(r) => {
-                let a: [f64; M] = std::array::from_fn(|i| {
-                    uniform(&mut self.rng, r.sampling.lower()[i], r.sampling.upper()[i])
-                });
-                let mut a = a;
-                self.bounds.clip_checked(&mut a);
-                Pending {
-                    id: self.iteration + 1,
-                    action: a,
-                    origin: Origin::Random,
-                    goal: None,
-                    log_p: None,
-                    candidates: 0,
-                    nearest: None,
-                    checks_lookup: false,
-                }
-            }
-            Method::Gfi(_) | Method::Moore(_) => self.guided_proposal(model, None)?,
-        };
-        let public = pending.public();
-        self.pending = Some(pending);
-        Ok(public)
+        self.propose_new(model)
     }
 
     /// [`Learner::propose`] for a caller with no effort model at all: the screen uses the
@@ -1108,48 +1115,182 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         self.propose(&NoModel::<N, M>)
     }
 
-    /// The proposal waiting for its outcome, if any.
-    pub fn pending(&self) -> Option<Proposal<N, M>> {
-        self.pending.as_ref().map(Pending::public)
+    /// `k` new trials beside those already pending, for a caller that runs several at once
+    /// (k workers, robots or simulators): each is made as [`Learner::propose`] makes one, with
+    /// the proposals already pending treated as in flight, so that they differ (see
+    /// `docs/gfi-core.md`, *Batches*). Their ids are consecutive; record them with
+    /// [`Learner::record`] in any order. A caller that keeps k trials running asks for
+    /// `k - pending_count()` after each record. With nothing pending, `propose_batch(model, 1)`
+    /// is [`Learner::propose`], to the bit (so k = 1 workers are [`Learner::step`]). All
+    /// pending proposals are saved with the state.
+    ///
+    /// `k` = 0 is `InvalidConfig`; more than [`limits::MAX_PENDING`] pending in all, or a
+    /// table that would pass [`limits::MAX_ENTRIES`] once every pending trial is recorded, is
+    /// `TooLarge`. On any error nothing changes (no proposal is added and the random stream is
+    /// where it was).
+    ///
+    /// ```
+    /// use gfi_core::{ActionBounds, GfiConfig, Learner, LearnerConfig, Method, Outcome, Plant,
+    ///                PlantFailure, Region};
+    /// struct Sum;
+    /// impl Plant<1, 3> for Sum {
+    ///     fn bounds(&self) -> ActionBounds {
+    ///         ActionBounds::uniform(3, -10.0, 10.0).expect("constant, valid bounds")
+    ///     }
+    ///     fn execute(&mut self, a: &[f64; 3]) -> Result<Outcome<1>, PlantFailure> {
+    ///         Ok(Outcome { result: [a.iter().sum()], effort: a.iter().map(|v| v * v).sum() })
+    ///     }
+    /// }
+    /// let config = LearnerConfig::new(Method::Gfi(GfiConfig::default()),
+    ///                                 Region::new(vec![0.0], vec![10.0]), 7);
+    /// let mut learner = Learner::<1, 3>::new(config, Sum.bounds())?;
+    /// learner.seed(&mut Sum, &[[1.0, 0.0, 0.0], [2.0, 1.0, 0.0]])?;
+    /// // Four workers: four trials out, and a new one for each answer, whichever comes back.
+    /// let mut out = learner.propose_batch_blind(4)?;
+    /// while learner.iteration() < 40 {
+    ///     let trial = out.swap_remove(out.len() / 2);
+    ///     learner.record(trial.id, Sum.execute(&trial.action))?;
+    ///     out.extend(learner.propose_batch_blind(1)?);
+    /// }
+    /// assert_eq!(learner.pending_proposals().len(), 4);
+    /// # Ok::<(), gfi_core::GfiError>(())
+    /// ```
+    pub fn propose_batch<P: Plant<N, M>>(
+        &mut self,
+        model: &P,
+        k: usize,
+    ) -> Result<Vec<Proposal<N, M>>, GfiError> {
+        if k == 0 {
+            return Err(GfiError::InvalidConfig {
+                name: "batch size",
+                value: 0.0,
+                reason: "must be >= 1",
+            });
+        }
+        let total = limits::checked_sum(
+            "pending proposals",
+            &[self.pending.len(), k],
+            limits::MAX_PENDING,
+        )?;
+        limits::checked_sum("table entries", &[self.table.len(), total], limits::MAX_ENTRIES)?;
+        let (rng, hole, before) = (self.rng.clone(), self.hole, self.pending.len());
+        let mut out = Vec::with_capacity(k);
+        for _ in 0..k {
+            match self.propose_new(model) {
+                Ok(p) => out.push(p),
+                Err(e) => {
+                    self.pending.truncate(before);
+                    (self.rng, self.hole) = (rng, hole);
+                    return Err(e);
+                }
+            }
+        }
+        Ok(out)
     }
 
-    /// Stores the outcome of proposal `id` (the plant's result and effort, or its failure,
-    /// which is stored as a failed entry). `UnknownProposal` for an id never proposed,
-    /// `StaleProposal` for an id older than the pending one, `AlreadyRecorded` for an id whose
-    /// outcome is stored; a NaN, infinite or negative outcome is an error and leaves the
-    /// proposal pending (record the failure instead, or retry the trial).
+    /// [`Learner::propose_batch`] for a caller with no effort model at all (as
+    /// [`Learner::propose_blind`]).
+    pub fn propose_batch_blind(&mut self, k: usize) -> Result<Vec<Proposal<N, M>>, GfiError> {
+        self.propose_batch(&NoModel::<N, M>, k)
+    }
+
+    /// One new proposal beside those pending, added to them. On an error nothing changes.
+    fn propose_new<P: Plant<N, M>>(&mut self, model: &P) -> Result<Proposal<N, M>, GfiError> {
+        limits::at_most("pending proposals", self.pending.len() + 1, limits::MAX_PENDING)?;
+        limits::at_most(
+            "table entries",
+            self.table.len() + self.pending.len() + 1,
+            limits::MAX_ENTRIES,
+        )?;
+        let (rng, hole) = (self.rng.clone(), self.hole);
+        let made = match &self.config.method {
+            Method::Rfi(r) => {
+                let a: [f64; M] = std::array::from_fn(|i| {
+                    uniform(&mut self.rng, r.sampling.lower()[i], r.sampling.upper()[i])
+                });
+                let mut a = a;
+                self.bounds.clip_checked(&mut a);
+                Ok(Pending {
+                    id: self.next_id(),
+                    action: a,
+                    origin: Origin::Random,
+                    goal: None,
+                    log_p: None,
+                    candidates: 0,
+                    nearest: None,
+                    checks_lookup: false,
+                    source: None,
+                    predicted_effort: None,
+                })
+            }
+            Method::Gfi(_) | Method::Moore(_) => self.guided_proposal(model, None),
+        };
+        match made {
+            Ok(pending) => {
+                let public = pending.public();
+                self.pending.push(pending);
+                Ok(public)
+            }
+            Err(e) => {
+                (self.rng, self.hole) = (rng, hole);
+                Err(e)
+            }
+        }
+    }
+
+    /// The oldest proposal waiting for its outcome, if any.
+    pub fn pending(&self) -> Option<Proposal<N, M>> {
+        self.pending.first().map(Pending::public)
+    }
+
+    /// Every proposal waiting for its outcome, oldest first (increasing ids).
+    pub fn pending_proposals(&self) -> Vec<Proposal<N, M>> {
+        self.pending.iter().map(Pending::public).collect()
+    }
+
+    /// The pending proposal `id`, if it is pending.
+    pub fn pending_proposal(&self, id: u64) -> Option<Proposal<N, M>> {
+        self.pending_index(id).ok().map(|i| self.pending[i].public())
+    }
+
+    /// How many proposals wait for their outcomes.
+    pub fn pending_count(&self) -> usize {
+        self.pending.len()
+    }
+
+    /// Where proposal `id` is in the pending list (ids increase along it).
+    fn pending_index(&self, id: u64) -> Result<usize, usize> {
+        self.pending.binary_search_by_key(&id, |p| p.id)
+    }
+
+    /// Stores the outcome of pending proposal `id` (the plant's result and effort, or its
+    /// failure, which is stored as a failed entry); with several pending, in any order.
+    /// `UnknownProposal` for an id never issued (carrying the oldest pending id, if any),
+    /// `AlreadyRecorded` for an issued id that is no longer pending (its outcome is stored),
+    /// `StaleProposal` for id 0, which no proposal has; a NaN, infinite or negative outcome is
+    /// an error and leaves the proposal pending (record the failure instead, or retry the
+    /// trial). A refusal changes nothing.
     pub fn record(
         &mut self,
         id: u64,
         outcome: Result<Outcome<N>, PlantFailure>,
     ) -> Result<StepReport<N, M>, GfiError> {
-        let Some(p) = self.pending.take() else {
-            return Err(if id >= 1 && id <= self.iteration {
-                GfiError::AlreadyRecorded { id }
+        let Ok(i) = self.pending_index(id) else {
+            // Issued ids run from 1 to the last issued, `next_id() - 1`; seeds' ids are the
+            // iterations they were stored at, all below every pending id.
+            let oldest = self.pending.first().map(|p| p.id);
+            return Err(if id >= self.next_id() || (id == 0 && oldest.is_none()) {
+                GfiError::UnknownProposal { id, pending: oldest }
+            } else if id == 0 {
+                GfiError::StaleProposal { id, pending: oldest.unwrap_or(0) }
             } else {
-                GfiError::UnknownProposal { id, pending: None }
+                GfiError::AlreadyRecorded { id }
             });
         };
-        if id != p.id {
-            let pending = p.id;
-            self.pending = Some(p);
-            return Err(if id < pending {
-                if id >= 1 && id <= self.iteration {
-                    GfiError::AlreadyRecorded { id }
-                } else {
-                    GfiError::StaleProposal { id, pending }
-                }
-            } else {
-                GfiError::UnknownProposal { id, pending: Some(pending) }
-            });
-        }
-        match self.store(&p, outcome) {
-            Ok(r) => Ok(r),
-            Err(e) => {
-                self.pending = Some(p);
-                Err(e)
-            }
-        }
+        let p = self.pending[i];
+        let report = self.store(&p, outcome)?;
+        self.pending.remove(i);
+        Ok(report)
     }
 
     /// Runs `iterations` steps.
@@ -1181,9 +1322,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                 reason: "random fill-in takes no goal",
             });
         }
-        if let Some(p) = &self.pending {
-            return Err(GfiError::ProposalPending { id: p.id });
-        }
+        self.none_pending()?;
         limits::at_most("table entries", self.table.len() + 1, limits::MAX_ENTRIES)?;
         let p = self.guided_proposal(plant, Some(goal))?;
         let outcome = plant.execute(&p.action);
@@ -1237,15 +1376,32 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         let penalty = self.config.penalty;
         best_entries(&self.table, &chosen, &penalty, 1, &mut self.pool);
         let mut hardest = self.pool.first().map_or(f64::INFINITY, |s| s.penalty);
+        hardest = hardest.min(self.believed_penalty(&chosen));
         for _ in 1..k {
             let g = goal_choice.choose_in(part, region, &self.table, &mut self.rng)?;
             best_entries(&self.table, &g, &penalty, 1, &mut self.pool);
             let p = self.pool.first().map_or(f64::INFINITY, |s| s.penalty);
+            let p = p.min(self.believed_penalty(&g));
             if p > hardest {
                 (chosen, hardest) = (g, p);
             }
         }
         Ok((chosen, None))
+    }
+
+    /// The lowest penalty for `goal` the pending proposals are believed to bring (+∞ with none
+    /// pending): each is taken to land on its own goal with the effort the screen predicted
+    /// for it, so that a goal next to one in flight is no longer the hardest (the goal choice
+    /// of [`Learner::propose_batch`]; a proposal without a goal or a prediction brings none).
+    fn believed_penalty(&self, goal: &[f64; N]) -> f64 {
+        let penalty = &self.config.penalty;
+        self.pending
+            .iter()
+            .filter_map(|p| {
+                let (g, e) = (p.goal?, p.predicted_effort?);
+                Some(penalty.of(e, crate::table::dist(goal, &g)))
+            })
+            .fold(f64::INFINITY, f64::min)
     }
 
     /// The trial of a GFI or Moore iteration towards `goal`, or towards the configured goal
@@ -1264,7 +1420,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                 let (g, verify) = self.choose_goal()?;
                 if let Some(action) = verify {
                     return Ok(Pending {
-                        id: self.iteration + 1,
+                        id: self.next_id(),
                         action,
                         origin: Origin::Combination,
                         goal: Some(g),
@@ -1272,6 +1428,8 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                         candidates: 1,
                         nearest: None,
                         checks_lookup: true,
+                        source: None,
+                        predicted_effort: None,
                     });
                 }
                 g
@@ -1291,6 +1449,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         };
         let degenerate_tol = if let Method::Gfi(g) = &method { g.degenerate_tol } else { 0.0 };
         let mut eff = self.effective(&screen, degenerate_tol);
+        let mut source = None;
         match &method {
             Method::Gfi(g) => {
                 best_entries(
@@ -1300,7 +1459,8 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                     g.combination_pool.max(N + 1),
                     &mut self.pool,
                 );
-                let best = self.pool[0].index;
+                let best = self.source_entry();
+                source = Some(best);
                 if screen.effort_target != EffortTarget::Unattainable {
                     eff.incumbent = self.incumbent_effort(&goal, eff.tol);
                 }
@@ -1318,6 +1478,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             }
             Method::Moore(c) => {
                 let (best, _) = self.table.nearest_result(&goal).ok_or(GfiError::EmptyTable)?;
+                source = Some(best);
                 self.local_modifications(
                     best,
                     c.local_candidates,
@@ -1336,7 +1497,8 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         }
         let mut sens = std::mem::take(&mut self.sens_scratch);
         self.sensitivities_into(&mut sens);
-        let mut best: Option<(usize, f64, f64)> = None; // (candidate, log p, predicted penalty)
+        // (candidate, log p, predicted penalty, predicted effort)
+        let mut best: Option<(usize, f64, f64, f64)> = None;
         let mut fallback: Option<(usize, f64)> = None; // lowest predicted effort
         let mut nearest = std::mem::take(&mut self.candidate_nearest);
         nearest.clear();
@@ -1353,17 +1515,19 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             }
             let better = match best {
                 None => true,
-                Some((_, lp, pp)) => log_p > lp || (log_p.total_cmp(&lp).is_eq() && pred_pen < pp),
+                Some((_, lp, pp, _)) => {
+                    log_p > lp || (log_p.total_cmp(&lp).is_eq() && pred_pen < pp)
+                }
             };
             if better {
-                best = Some((ci, log_p, pred_pen));
+                best = Some((ci, log_p, pred_pen, pred_eff));
             }
         }
         self.search_scratch = scratch;
         let count = candidates.len();
-        let (chosen, log_p) = match (best, fallback) {
-            (Some((ci, lp, _)), _) => (ci, lp),
-            (None, Some((ci, _))) => (ci, f64::NEG_INFINITY),
+        let (chosen, log_p, predicted_effort) = match (best, fallback) {
+            (Some((ci, lp, _, pe)), _) => (ci, lp, pe),
+            (None, Some((ci, pe))) => (ci, f64::NEG_INFINITY, pe),
             (None, None) => {
                 self.candidates = candidates;
                 self.sens_scratch = sens;
@@ -1373,11 +1537,12 @@ impl<const N: usize, const M: usize> Learner<N, M> {
         };
         let (action, origin, _) = candidates[chosen];
         let known = nearest[chosen];
+        let predicted_effort = Some(predicted_effort).filter(|e| e.is_finite());
         self.candidates = candidates;
         self.sens_scratch = sens;
         self.candidate_nearest = nearest;
         Ok(Pending {
-            id: self.iteration + 1,
+            id: self.next_id(),
             action,
             origin,
             goal: Some(goal),
@@ -1385,7 +1550,22 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             candidates: count,
             nearest: Some(known),
             checks_lookup: false,
+            source,
+            predicted_effort,
         })
+    }
+
+    /// The entry GFI's local candidates are built around, with the pool of the goal's
+    /// lowest-penalty entries in `self.pool`: the goal's best entry, unless it is the source of
+    /// a pending proposal (in flight); then the best entry of the pool that is not, where the
+    /// pool has one.
+    fn source_entry(&self) -> usize {
+        let in_flight = |i: usize| self.pending.iter().any(|p| p.source == Some(i));
+        let first = self.pool[0].index;
+        if self.pending.is_empty() || !in_flight(first) {
+            return first;
+        }
+        self.pool.iter().map(|s| s.index).find(|&i| !in_flight(i)).unwrap_or(first)
     }
 
     /// The local-linear candidates (see [`crate::local_linear`]): one per trust radius, from

@@ -87,7 +87,9 @@ pub use learner::{
     MooreConfig, Proposal, RfiConfig, ScreenConfig, StepReport, Units,
 };
 pub use local_linear::{LocalLinearConfig, TrustRadii};
-pub use persist::{EntryView, FORMAT_VERSION, MAGIC, StateHeader, StateView, peek_header};
+pub use persist::{
+    EntryView, FORMAT_VERSION, MAGIC, OLDEST_FORMAT_VERSION, StateHeader, StateView, peek_header,
+};
 pub use plant::{ActionBounds, Outcome, Plant, PlantFailure};
 pub use query::{Penalty, Performance};
 pub use table::{ActionSearch, Entry, Origin, Table};

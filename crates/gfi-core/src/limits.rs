@@ -22,6 +22,10 @@ pub const MAX_SEARCH_LEAVES: usize = 1 << 24;
 /// `u32` and keep `u32::MAX` as "none".
 pub const MAX_ENTRIES: usize = (u32::MAX - 1) as usize;
 
+/// Proposals pending at once ([`crate::Learner::propose_batch`]): room for a cluster of
+/// thousands of workers; each proposal's goal and source are compared with every pending one.
+pub const MAX_PENDING: usize = 1 << 12;
+
 /// Goals in an evaluation grid ([`crate::query::grid`]).
 pub const MAX_GRID_POINTS: usize = 1 << 28;
 

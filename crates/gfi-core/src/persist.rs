@@ -12,8 +12,9 @@
 //! every entry's action must be finite and inside the bounds, a success must have a finite
 //! result and a finite non-negative effort, a failure no result and an infinite effort, the
 //! in-range flag must agree with the region, the sensitivity history must hold finite
-//! non-negative values, no more per list than there are entries, and the metadata must be
-//! within [`limits::MAX_METADATA_BYTES`]. Each refusal is a typed error that names the entry
+//! non-negative values, no more per list than there are entries, the pending proposals' ids
+//! must be increasing and no larger than executions plus pending allow, and the metadata must
+//! be within [`limits::MAX_METADATA_BYTES`]. Each refusal is a typed error that names the entry
 //! and the value.
 //!
 //! The checks run once, in one place ([`check_snapshot`]), on dimensions read from the state:
@@ -43,9 +44,14 @@ pub const MAGIC: [u8; 8] = *b"GFILRNR\0";
 /// pending proposal (ask/tell), the open-frontier goal choice and the screen's effort target;
 /// 5: GFI's inside-goal choice, the lookup check of a pending trial and the learner's hole.
 /// 6: the lookup check's accuracy. 7: the learner's metadata ([`Learner::set_metadata`]), an
-/// optional text after the hole, at the payload's end.
-/// Older files are refused with `UnsupportedVersion`.
-pub const FORMAT_VERSION: u32 = 7;
+/// optional text after the hole, at the payload's end. 8: a list of pending proposals instead
+/// of at most one ([`Learner::propose_batch`]), each with its source entry and predicted
+/// effort.
+/// Version 7 is still read (its pending proposal, if any, becomes a list of one, without a
+/// source or a prediction); older files are refused with `UnsupportedVersion`.
+pub const FORMAT_VERSION: u32 = 8;
+/// The oldest format version this build reads ([`FORMAT_VERSION`] is the newest).
+pub const OLDEST_FORMAT_VERSION: u32 = 7;
 const HEADER: usize = 8 + 4 + 8;
 
 /// One stored entry as a saved state holds it, with the dimensions of the state: what
@@ -78,6 +84,8 @@ struct PendingRecord {
     candidates: u64,
     nearest: Option<Option<(u64, f64)>>,
     checks_lookup: bool,
+    source: Option<u64>,
+    predicted_effort: Option<f64>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -90,9 +98,79 @@ struct Snapshot {
     rng: RngState,
     sensitivity: Vec<RunningMedian>,
     entries: Vec<EntryView>,
-    pending: Option<PendingRecord>,
+    pending: Vec<PendingRecord>,
     hole: Option<Vec<f64>>,
     metadata: Option<String>,
+}
+
+/// A pending proposal as format version 7 holds it (no source, no prediction).
+#[derive(Serialize, Deserialize)]
+struct PendingRecordV7 {
+    id: u64,
+    action: Vec<f64>,
+    origin: Origin,
+    goal: Option<Vec<f64>>,
+    log_p: Option<f64>,
+    candidates: u64,
+    nearest: Option<Option<(u64, f64)>>,
+    checks_lookup: bool,
+}
+
+/// The snapshot of format version 7: at most one pending proposal.
+#[derive(Serialize, Deserialize)]
+struct SnapshotV7 {
+    task_dim: u32,
+    action_dim: u32,
+    config: LearnerConfig,
+    bounds: BoundsRecord,
+    iteration: u64,
+    rng: RngState,
+    sensitivity: Vec<RunningMedian>,
+    entries: Vec<EntryView>,
+    pending: Option<PendingRecordV7>,
+    hole: Option<Vec<f64>>,
+    metadata: Option<String>,
+}
+
+impl SnapshotV7 {
+    /// The current snapshot of a version-7 one. Version 7 wrote a pending proposal only as
+    /// the next execution, so its id must be `iteration + 1` (`IterationMismatch` otherwise),
+    /// as version 7's reader required.
+    fn upgrade(self) -> Result<Snapshot, GfiError> {
+        if let Some(p) = &self.pending
+            && p.id != self.iteration.saturating_add(1)
+        {
+            return Err(GfiError::IterationMismatch { iteration: p.id, entries: self.iteration });
+        }
+        Ok(Snapshot {
+            task_dim: self.task_dim,
+            action_dim: self.action_dim,
+            config: self.config,
+            bounds: self.bounds,
+            iteration: self.iteration,
+            rng: self.rng,
+            sensitivity: self.sensitivity,
+            entries: self.entries,
+            pending: self
+                .pending
+                .into_iter()
+                .map(|p| PendingRecord {
+                    id: p.id,
+                    action: p.action,
+                    origin: p.origin,
+                    goal: p.goal,
+                    log_p: p.log_p,
+                    candidates: p.candidates,
+                    nearest: p.nearest,
+                    checks_lookup: p.checks_lookup,
+                    source: None,
+                    predicted_effort: None,
+                })
+                .collect(),
+            hole: self.hole,
+            metadata: self.metadata,
+        })
+    }
 }
 
 /// A decoded snapshot that passed every sense check ([`check_snapshot`]), with its bounds
@@ -106,7 +184,7 @@ struct Checked {
     rng: RngState,
     sensitivity: Vec<RunningMedian>,
     entries: Vec<EntryView>,
-    pending: Option<PendingRecord>,
+    pending: Vec<PendingRecord>,
     hole: Option<Vec<f64>>,
     metadata: Option<String>,
 }
@@ -134,16 +212,22 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                     origin: e.origin,
                 })
                 .collect(),
-            pending: self.pending.as_ref().map(|p| PendingRecord {
-                id: p.id,
-                action: p.action.to_vec(),
-                origin: p.origin,
-                goal: p.goal.map(|g| g.to_vec()),
-                log_p: p.log_p,
-                candidates: p.candidates as u64,
-                nearest: p.nearest.map(|n| n.map(|(j, d)| (j as u64, d))),
-                checks_lookup: p.checks_lookup,
-            }),
+            pending: self
+                .pending
+                .iter()
+                .map(|p| PendingRecord {
+                    id: p.id,
+                    action: p.action.to_vec(),
+                    origin: p.origin,
+                    goal: p.goal.map(|g| g.to_vec()),
+                    log_p: p.log_p,
+                    candidates: p.candidates as u64,
+                    nearest: p.nearest.map(|n| n.map(|(j, d)| (j as u64, d))),
+                    checks_lookup: p.checks_lookup,
+                    source: p.source.map(|j| j as u64),
+                    predicted_effort: p.predicted_effort,
+                })
+                .collect(),
             hole: self.hole.map(|g| g.to_vec()),
             metadata: self.metadata.clone(),
         };
@@ -209,8 +293,9 @@ impl<const N: usize, const M: usize> Learner<N, M> {
             });
         }
         learner.iteration = s.iteration;
-        if let Some(p) = s.pending {
-            learner.pending = Some(Pending {
+        learner.pending.reserve_exact(s.pending.len());
+        for p in s.pending {
+            learner.pending.push(Pending {
                 id: p.id,
                 action: p.action.try_into().map_err(|_| wrong("pending action"))?,
                 origin: p.origin,
@@ -222,6 +307,8 @@ impl<const N: usize, const M: usize> Learner<N, M> {
                 candidates: p.candidates as usize,
                 nearest: p.nearest.map(|n| n.map(|(j, d)| (j as usize, d))),
                 checks_lookup: p.checks_lookup,
+                source: p.source.map(|j| j as usize),
+                predicted_effort: p.predicted_effort,
             });
         }
         if let Some(h) = s.hole {
@@ -241,7 +328,7 @@ impl<const N: usize, const M: usize> Learner<N, M> {
 /// whatever its task dimension N and action dimension M, with the same checks as
 /// [`Learner::from_bytes`] (the same errors, but for the shape, which is read rather than
 /// required). It holds what a tool needs to evaluate, inspect and export a state — the
-/// configuration, the bounds, the entries, the pending proposal's id, the metadata — and can be
+/// configuration, the bounds, the entries, the pending proposals' ids, the metadata — and can be
 /// built only by decoding, so everything in it passed the checks. The generator, the
 /// sensitivity history and the derived indices are not kept: a view cannot learn; its
 /// best-entry queries scan the entries (O(entries) per goal) and answer as the learner's
@@ -254,7 +341,7 @@ pub struct StateView {
     bounds: ActionBounds,
     iteration: u64,
     entries: Vec<EntryView>,
-    pending: Option<u64>,
+    pending: Vec<u64>,
     metadata: Option<String>,
 }
 
@@ -271,7 +358,7 @@ impl StateView {
             bounds: s.bounds,
             iteration: s.iteration,
             entries: s.entries,
-            pending: s.pending.map(|p| p.id),
+            pending: s.pending.iter().map(|p| p.id).collect(),
             metadata: s.metadata,
         })
     }
@@ -311,9 +398,15 @@ impl StateView {
         self.entries.iter().filter(|e| e.result.is_some()).count()
     }
 
-    /// The id of the proposal waiting for its outcome ([`Learner::pending`]), if any.
+    /// The id of the oldest proposal waiting for its outcome ([`Learner::pending`]), if any.
     pub fn pending_id(&self) -> Option<u64> {
-        self.pending
+        self.pending.first().copied()
+    }
+
+    /// The ids of every proposal waiting for its outcome, oldest first
+    /// ([`Learner::pending_proposals`]).
+    pub fn pending_ids(&self) -> &[u64] {
+        &self.pending
     }
 
     /// The learner's metadata ([`Learner::set_metadata`]), if any.
@@ -400,15 +493,11 @@ pub struct StateHeader {
 /// (instead of trying one and misreading its refusal). The rest is checked by
 /// [`Learner::from_bytes`] (or [`StateView::from_bytes`], which reads any shape).
 pub fn peek_header(bytes: &[u8]) -> Result<StateHeader, GfiError> {
-    let payload = checked_payload(bytes)?;
+    let (version, payload) = checked_payload(bytes)?;
     // The snapshot starts with the two dimensions, so decoding them alone reads its prefix.
     let ((task_dim, action_dim), _) = postcard::take_from_bytes::<(u32, u32)>(payload)
         .map_err(|e| GfiError::Decode { reason: e.to_string() })?;
-    Ok(StateHeader {
-        version: FORMAT_VERSION,
-        task_dim: task_dim as usize,
-        action_dim: action_dim as usize,
-    })
+    Ok(StateHeader { version, task_dim: task_dim as usize, action_dim: action_dim as usize })
 }
 
 /// `TooLarge` (with the length in bytes) for metadata beyond [`limits::MAX_METADATA_BYTES`]:
@@ -418,14 +507,21 @@ pub(crate) fn check_metadata(metadata: Option<&str>) -> Result<(), GfiError> {
     limits::at_most("metadata bytes", len, limits::MAX_METADATA_BYTES)
 }
 
-/// The snapshot of a state whose magic, version, length and checksum are right.
+/// The snapshot of a state whose magic, version, length and checksum are right (a version-7
+/// state upgraded, [`SnapshotV7::upgrade`]).
 fn decode(bytes: &[u8]) -> Result<Snapshot, GfiError> {
-    postcard::from_bytes(checked_payload(bytes)?)
-        .map_err(|e| GfiError::Decode { reason: e.to_string() })
+    let decode_error = |e: postcard::Error| GfiError::Decode { reason: e.to_string() };
+    match checked_payload(bytes)? {
+        (FORMAT_VERSION, payload) => postcard::from_bytes(payload).map_err(decode_error),
+        (_, payload) => {
+            postcard::from_bytes::<SnapshotV7>(payload).map_err(decode_error)?.upgrade()
+        }
+    }
 }
 
-/// The payload of a state whose magic, version, length and checksum are right.
-fn checked_payload(bytes: &[u8]) -> Result<&[u8], GfiError> {
+/// The format version and the payload of a state whose magic, version (from
+/// [`OLDEST_FORMAT_VERSION`] to [`FORMAT_VERSION`]), length and checksum are right.
+fn checked_payload(bytes: &[u8]) -> Result<(u32, &[u8]), GfiError> {
     if bytes.len() < 8 || bytes[..8] != MAGIC {
         return Err(GfiError::BadMagic);
     }
@@ -433,7 +529,7 @@ fn checked_payload(bytes: &[u8]) -> Result<&[u8], GfiError> {
         return Err(GfiError::Truncated { expected: HEADER as u64 + 4, got: bytes.len() as u64 });
     }
     let version = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]);
-    if version != FORMAT_VERSION {
+    if !(OLDEST_FORMAT_VERSION..=FORMAT_VERSION).contains(&version) {
         return Err(GfiError::UnsupportedVersion { found: version, supported: FORMAT_VERSION });
     }
     let mut len8 = [0u8; 8];
@@ -459,7 +555,7 @@ fn checked_payload(bytes: &[u8]) -> Result<&[u8], GfiError> {
     if stored != computed {
         return Err(GfiError::ChecksumMismatch { stored, computed });
     }
-    Ok(&bytes[HEADER..body_end])
+    Ok((version, &bytes[HEADER..body_end]))
 }
 
 /// Every sense check of a decoded snapshot (see the module docs), on the dimensions it states,
@@ -488,8 +584,9 @@ fn check_snapshot(snap: Snapshot) -> Result<Checked, GfiError> {
     for (i, e) in snap.entries.iter().enumerate() {
         check_entry(i, e, n, m, &bounds, &snap.config.region)?;
     }
-    if let Some(p) = &snap.pending {
-        check_pending(p, snap.iteration, n, m, &bounds, &snap.entries)?;
+    check_pending_list(&snap.pending, snap.iteration)?;
+    for p in &snap.pending {
+        check_pending(p, n, m, &bounds, &snap.entries)?;
     }
     if let Some(h) = &snap.hole {
         let bad = |reason: &str| GfiError::Decode { reason: format!("hole: {reason}") };
@@ -540,22 +637,44 @@ fn check_sensitivity(list: usize, values: &[f64], entries: usize) -> Result<(), 
     Ok(())
 }
 
-/// The sense checks of a decoded pending proposal of a state with `iteration` executions:
-/// the next id, a finite action of `m` components inside the bounds, a finite goal of `n`, a
-/// log probability ≤ 0, a count within its limit, a lookup check only with a goal, a known
-/// nearest entry with a result at a finite distance ≥ 0.
+/// The sense checks of the ids of the pending proposals of a state with `iteration`
+/// executions: at most [`limits::MAX_PENDING`] (`TooLarge`), strictly increasing from 1 or
+/// more (`Decode`), the last at most `iteration + count` (`IterationMismatch`: every proposal
+/// adds one to executions plus pending, every record keeps the sum, so no issued id is
+/// larger; with one pending, ids were issued in turn and it is `iteration + 1` or less).
+fn check_pending_list(pending: &[PendingRecord], iteration: u64) -> Result<(), GfiError> {
+    limits::at_most("pending proposals in the state", pending.len(), limits::MAX_PENDING)?;
+    let bad = |reason: &str| GfiError::Decode { reason: format!("pending proposals: {reason}") };
+    if pending.first().is_some_and(|p| p.id == 0) {
+        return Err(bad("an id of 0"));
+    }
+    if pending.windows(2).any(|w| w[0].id >= w[1].id) {
+        return Err(bad("ids not strictly increasing"));
+    }
+    if let Some(last) = pending.last()
+        && last.id > iteration.saturating_add(pending.len() as u64)
+    {
+        return Err(GfiError::IterationMismatch { iteration: last.id, entries: iteration });
+    }
+    Ok(())
+}
+
+/// The sense checks of a decoded pending proposal: a finite action of `m` components inside
+/// the bounds, a finite goal of `n`, a log probability ≤ 0, a count within its limit, a lookup
+/// check only with a goal, a known nearest entry and a known source entry with a result (the
+/// nearest at a finite distance ≥ 0), a finite predicted effort.
 fn check_pending(
     p: &PendingRecord,
-    iteration: u64,
     n: usize,
     m: usize,
     bounds: &ActionBounds,
     entries: &[EntryView],
 ) -> Result<(), GfiError> {
-    let bad = |reason: &str| GfiError::Decode { reason: format!("pending proposal: {reason}") };
-    if p.id != iteration.saturating_add(1) {
-        return Err(GfiError::IterationMismatch { iteration: p.id, entries: iteration });
-    }
+    let bad =
+        |reason: &str| GfiError::Decode { reason: format!("pending proposal {}: {reason}", p.id) };
+    let known = |j: u64| {
+        usize::try_from(j).ok().and_then(|j| entries.get(j)).is_some_and(|e| e.result.is_some())
+    };
     if p.action.len() != m {
         return Err(bad("action of the wrong length"));
     }
@@ -579,14 +698,16 @@ fn check_pending(
     if p.checks_lookup && p.goal.is_none() {
         return Err(bad("a lookup check without a goal"));
     }
-    if let Some(Some((j, d))) = p.nearest {
-        let known = usize::try_from(j)
-            .ok()
-            .and_then(|j| entries.get(j))
-            .is_some_and(|e| e.result.is_some());
-        if !(known && d.is_finite() && d >= 0.0) {
-            return Err(bad("nearest entry unknown, failed, or at a bad distance"));
-        }
+    if let Some(Some((j, d))) = p.nearest
+        && !(known(j) && d.is_finite() && d >= 0.0)
+    {
+        return Err(bad("nearest entry unknown, failed, or at a bad distance"));
+    }
+    if p.source.is_some_and(|j| !known(j)) {
+        return Err(bad("source entry unknown or failed"));
+    }
+    if p.predicted_effort.is_some_and(|e| !e.is_finite()) {
+        return Err(bad("predicted effort not finite"));
     }
     Ok(())
 }
@@ -678,14 +799,19 @@ mod tests {
     }
 
     fn snapshot(bytes: &[u8]) -> Snapshot {
-        postcard::from_bytes(checked_payload(bytes).unwrap()).unwrap()
+        postcard::from_bytes(checked_payload(bytes).unwrap().1).unwrap()
     }
 
     fn frame(snap: &Snapshot) -> Vec<u8> {
+        frame_as(snap, FORMAT_VERSION)
+    }
+
+    /// `snap` framed as a state of format `version`.
+    fn frame_as<S: Serialize>(snap: &S, version: u32) -> Vec<u8> {
         let payload = postcard::to_allocvec(snap).unwrap();
         let mut out = Vec::new();
         out.extend_from_slice(&MAGIC);
-        out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        out.extend_from_slice(&version.to_le_bytes());
         out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
         out.extend_from_slice(&payload);
         let crc = crc32fast::hash(&out);
@@ -811,7 +937,7 @@ mod tests {
         assert_eq!(Learner::<1, 3>::from_bytes(&bytes).unwrap().pending(), Some(p));
         let refused_pending = |edit: &dyn Fn(&mut PendingRecord)| {
             let mut s = snapshot(&bytes);
-            edit(s.pending.as_mut().unwrap());
+            edit(s.pending.first_mut().unwrap());
             refused_alike(&frame(&s))
         };
         assert!(matches!(refused_pending(&|p| p.id += 1), GfiError::IterationMismatch { .. }));
@@ -826,6 +952,140 @@ mod tests {
         ] {
             assert!(matches!(e, GfiError::Decode { .. }), "{e:?}");
         }
+    }
+
+    /// [`valid`] with three proposals pending, the second of four recorded before the others.
+    fn with_batch() -> Learner<1, 3> {
+        let mut l = valid();
+        let b = l.propose_batch(&Sum, 4).unwrap();
+        l.record(b[1].id, Sum.execute(&b[1].action)).unwrap();
+        l
+    }
+
+    #[test]
+    fn a_list_of_pending_proposals_is_checked_on_decoding() {
+        let l = with_batch();
+        let bytes = l.to_bytes().unwrap();
+        let back = Learner::<1, 3>::from_bytes(&bytes).unwrap();
+        assert_eq!(back.pending_proposals(), l.pending_proposals());
+        assert_eq!(back.pending_proposals().iter().map(|p| p.id).collect::<Vec<_>>(), [34, 36, 37]);
+        let iteration = snapshot(&bytes).iteration;
+        assert_eq!(iteration, 34);
+        let refused_list = |edit: &dyn Fn(&mut Vec<PendingRecord>)| {
+            let mut s = snapshot(&bytes);
+            edit(&mut s.pending);
+            refused_alike(&frame(&s))
+        };
+        let decode = |e: GfiError| matches!(e, GfiError::Decode { .. });
+        assert!(decode(refused_list(&|p| p.swap(0, 1))), "ids out of order");
+        assert!(decode(refused_list(&|p| p[1].id = p[0].id)), "an id twice");
+        assert!(decode(refused_list(&|p| p[0].id = 0)), "id 0");
+        // The last id at most executions plus pending (34 + 3 = 37, as here).
+        assert_eq!(
+            refused_list(&|p| p[2].id = 38),
+            GfiError::IterationMismatch { iteration: 38, entries: 34 }
+        );
+        let failed = snapshot(&bytes).entries.iter().position(|e| e.result.is_none()).unwrap();
+        for e in [
+            refused_list(&|p| p[1].source = Some(9999)),
+            refused_list(&|p| p[1].source = Some(failed as u64)),
+            refused_list(&|p| p[2].predicted_effort = Some(f64::NAN)),
+            refused_list(&|p| p[2].predicted_effort = Some(f64::INFINITY)),
+            refused_list(&|p| p[0].action[2] = -3.0),
+        ] {
+            assert!(decode(e.clone()), "{e:?}");
+        }
+        let e = refused_list(&|p| {
+            let one = || PendingRecord {
+                id: 0,
+                action: vec![0.0; 3],
+                origin: Origin::Random,
+                goal: None,
+                log_p: None,
+                candidates: 0,
+                nearest: None,
+                checks_lookup: false,
+                source: None,
+                predicted_effort: None,
+            };
+            p.clear();
+            p.extend((1..=limits::MAX_PENDING as u64 + 1).map(|id| PendingRecord { id, ..one() }));
+        });
+        assert!(
+            matches!(e, GfiError::TooLarge { what: "pending proposals in the state", .. }),
+            "{e:?}"
+        );
+        // Well-formed edits load: a smaller id, which answers out of order leave behind.
+        let mut s = snapshot(&bytes);
+        s.pending[0].id = 3;
+        assert!(Learner::<1, 3>::from_bytes(&frame(&s)).is_ok());
+    }
+
+    /// `bytes` as version 7 wrote them: the pending proposal, if any, without a source or a
+    /// prediction, edited by `edit`.
+    fn as_version_7(bytes: &[u8], edit: &dyn Fn(&mut SnapshotV7)) -> Vec<u8> {
+        let s = snapshot(bytes);
+        assert!(s.pending.len() <= 1, "version 7 held at most one pending proposal");
+        let mut old = SnapshotV7 {
+            task_dim: s.task_dim,
+            action_dim: s.action_dim,
+            config: s.config,
+            bounds: s.bounds,
+            iteration: s.iteration,
+            rng: s.rng,
+            sensitivity: s.sensitivity,
+            entries: s.entries,
+            pending: s.pending.into_iter().next().map(|p| PendingRecordV7 {
+                id: p.id,
+                action: p.action,
+                origin: p.origin,
+                goal: p.goal,
+                log_p: p.log_p,
+                candidates: p.candidates,
+                nearest: p.nearest,
+                checks_lookup: p.checks_lookup,
+            }),
+            hole: s.hole,
+            metadata: s.metadata,
+        };
+        edit(&mut old);
+        frame_as(&old, 7)
+    }
+
+    #[test]
+    fn version_7_states_are_read_with_version_7s_rule_for_the_pending_id() {
+        let mut l = valid();
+        // Without a pending proposal the two versions' payloads are the same bytes.
+        let plain = l.to_bytes().unwrap();
+        let old = as_version_7(&plain, &|_| ());
+        assert_eq!(old[20..old.len() - 4], plain[20..plain.len() - 4]);
+        assert_eq!(peek_header(&old).unwrap().version, 7);
+        assert_eq!(Learner::<1, 3>::from_bytes(&old).unwrap().to_bytes().unwrap(), plain);
+        // With one: the proposal without its source.
+        let p = l.propose(&Sum).unwrap();
+        let bytes = l.to_bytes().unwrap();
+        let old = as_version_7(&bytes, &|_| ());
+        let loaded = Learner::<1, 3>::from_bytes(&old).unwrap();
+        assert_eq!(loaded.pending(), Some(crate::Proposal { source: None, ..p }));
+        assert_eq!(StateView::from_bytes(&old).unwrap().pending_ids(), [p.id]);
+        // Version 7 wrote a pending proposal only as the next execution; another id is
+        // refused, as version 7 refused it (version 8 takes a smaller one).
+        let e = refused_alike(&as_version_7(&bytes, &|s| s.pending.as_mut().unwrap().id -= 1));
+        assert_eq!(e, GfiError::IterationMismatch { iteration: p.id - 1, entries: p.id - 1 });
+        let e = refused_alike(&as_version_7(&bytes, &|s| s.pending.as_mut().unwrap().id += 1));
+        assert_eq!(e, GfiError::IterationMismatch { iteration: p.id + 1, entries: p.id - 1 });
+        // The other checks are version 8's.
+        let e = refused_alike(&as_version_7(&bytes, &|s| {
+            s.pending.as_mut().unwrap().action[0] = f64::NAN;
+        }));
+        assert!(matches!(e, GfiError::Decode { .. }), "{e:?}");
+        // Versions before 7 are refused unread.
+        let mut v6 = old.clone();
+        v6[8..12].copy_from_slice(&6u32.to_le_bytes());
+        assert_eq!(
+            Learner::<1, 3>::from_bytes(&v6).unwrap_err(),
+            GfiError::UnsupportedVersion { found: 6, supported: FORMAT_VERSION }
+        );
     }
 
     #[test]

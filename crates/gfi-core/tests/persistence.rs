@@ -7,7 +7,7 @@ mod common;
 use common::Linear;
 use gfi_core::{
     FORMAT_VERSION, GfiConfig, GfiError, GoalChoice, Learner, LearnerConfig, MAGIC, Method,
-    MooreConfig, Plant, Region, RfiConfig, StateView,
+    MooreConfig, OLDEST_FORMAT_VERSION, Plant, Region, RfiConfig, StateView,
 };
 
 fn fresh(method: Method) -> (Learner<1, 12>, Linear<1, 12>) {
@@ -83,10 +83,12 @@ fn damaged_bytes_are_rejected_with_typed_errors() {
         Learner::<1, 12>::from_bytes(&future).unwrap_err(),
         GfiError::UnsupportedVersion { found: FORMAT_VERSION + 1, supported: FORMAT_VERSION }
     );
-    // The previous version is refused, not misread: a genuine version-6 file, whose payload
-    // is this one's without the metadata that version 7 appended (here `None`, one zero byte),
-    // framed with its own length and checksum.
-    assert_eq!(FORMAT_VERSION, 7);
+    // A version before the oldest readable one is refused, not misread: a genuine version-6
+    // file, whose payload is this one's (no proposal pending: version 8's empty list of
+    // pending proposals is version 7's `None`, one zero byte) without the metadata that
+    // version 7 appended (here `None`, one zero byte), framed with its own length and
+    // checksum. Version 7 itself is read (`tests/batches.rs`).
+    assert_eq!((OLDEST_FORMAT_VERSION, FORMAT_VERSION), (7, 8));
     let payload = &good[20..good.len() - 4];
     assert_eq!(payload.last(), Some(&0), "the metadata (None) closes the payload");
     let v6 = &payload[..payload.len() - 1];

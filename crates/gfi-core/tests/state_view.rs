@@ -12,8 +12,8 @@ use common::Linear;
 use gfi_core::rng::{stream, uniform};
 use gfi_core::{
     ActionBounds, FORMAT_VERSION, GfiConfig, GfiError, Learner, LearnerConfig, MAGIC, Method,
-    MooreConfig, Outcome, Penalty, Plant, PlantFailure, Region, RfiConfig, StateView, limits,
-    peek_header, query,
+    MooreConfig, OLDEST_FORMAT_VERSION, Outcome, Penalty, Plant, PlantFailure, Region, RfiConfig,
+    StateView, limits, peek_header, query,
 };
 
 /// A nonlinear plant of any shape that fails for a[0] > 0.85 (so states hold failures):
@@ -155,7 +155,7 @@ fn check_view<const N: usize, const M: usize>(l: &Learner<N, M>, counts: [usize;
         let e = same(&bad);
         assert!(matches!(e, GfiError::ChecksumMismatch { .. }), "byte {byte}: {e:?}");
     }
-    for version in [FORMAT_VERSION - 1, FORMAT_VERSION + 1, 0] {
+    for version in [OLDEST_FORMAT_VERSION - 1, FORMAT_VERSION + 1, 0] {
         let mut bad = bytes.clone();
         bad[8..12].copy_from_slice(&version.to_le_bytes());
         let e = same(&bad);
