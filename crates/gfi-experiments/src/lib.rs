@@ -31,6 +31,7 @@ pub mod protocol;
 pub mod puma;
 pub mod report;
 pub mod runner;
+pub mod serve;
 pub mod sim2real;
 pub mod single;
 pub mod state;

@@ -132,6 +132,28 @@ pub struct Hello {
     /// A name for the reports.
     #[serde(default)]
     pub name: String,
+    /// The plant's joint limits and horizon, when it declares them (the project's flexible
+    /// plants do; a learner does not need them).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub limits: Option<PlantLimits>,
+}
+
+/// The optional `limits` of a hello: what the plant's joints can do and how long a trial
+/// lasts, so that clients comparing plants can check that they share them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlantLimits {
+    /// The joints the action drives, in action order.
+    pub joints: Vec<String>,
+    /// Their velocity limits (the action box's bounds, in the action's units).
+    pub velocity: Vec<f64>,
+    /// Their travel window, lower ends (absolute joint angles, rad).
+    pub travel_lower: Vec<f64>,
+    /// Their travel window, upper ends (rad).
+    pub travel_upper: Vec<f64>,
+    /// The simulated or recorded time of one trial from the start of the motion (s).
+    pub horizon_s: f64,
+    /// The length of one setpoint step (s).
+    pub step_s: f64,
 }
 
 #[derive(Serialize)]
@@ -238,6 +260,7 @@ impl RawPlant {
                 seeds: Vec::new(),
                 units: Units::default(),
                 name: String::new(),
+                limits: None,
             },
         };
         let line = raw.read_line(None)?;

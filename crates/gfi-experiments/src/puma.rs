@@ -487,6 +487,9 @@ pub fn ramp(v_max: [f64; 2], amplitude: f64) -> Command {
     std::array::from_fn(|i| amplitude * v_max[i / STEPS] * ((i % STEPS) + 1) as f64 / STEPS as f64)
 }
 
+/// How close to its target a teacher must land (mm) for the crossing to count as continuous.
+pub const TEACHER_TOLERANCE_MM: f64 = 0.5;
+
 /// One teacher throw.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Teacher {
@@ -511,9 +514,12 @@ pub struct Teacher {
 /// crosses the target (80 halvings); a crossing where the landing jumps (a change in the
 /// number of releases) is passed over and the scan goes on. A target no ramp up to the
 /// limits reaches is an error.
-pub fn teachers(thrower: &mut Thrower, targets: &[f64]) -> Result<Vec<Teacher>, ExperimentError> {
+pub fn teachers<T: thrower_flex::FlexModel>(
+    thrower: &mut T,
+    targets: &[f64],
+) -> Result<Vec<Teacher>, ExperimentError> {
     let v = thrower.config().velocity_limits;
-    let land = |t: &mut Thrower, a: f64| t.throw(&ramp(v, a)).map(|r| r.landing_mm).ok();
+    let land = |t: &mut T, a: f64| t.throw(&ramp(v, a)).map(|r| r.landing_mm).ok();
     let scan = 1.0 / 256.0;
     let mut out = Vec::with_capacity(targets.len());
     for &target in targets {
@@ -536,8 +542,11 @@ pub fn teachers(thrower: &mut Thrower, targets: &[f64]) -> Result<Vec<Teacher>, 
                     b = mid;
                 }
             }
-            // Continuous crossings end within a micrometre; a jump does not.
-            if land(thrower, b).is_some_and(|d| (d - target).abs() < 1e-3) {
+            // Continuous crossings end within the integrator's noise (a micrometre for the
+            // paper's model, tenths of a millimetre for a stiff integration of a fine chain,
+            // whose adaptive steps make the landing rough at that scale); a jump (a change in
+            // the number of releases) moves it by centimetres.
+            if land(thrower, b).is_some_and(|d| (d - target).abs() < TEACHER_TOLERANCE_MM) {
                 break Some(b);
             }
         };

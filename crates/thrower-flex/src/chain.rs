@@ -236,6 +236,30 @@ pub struct Chain<const N: usize> {
     /// σ·M for F·n = σM(...), the cup face sign times the ball mass.
     sigma_m: f64,
     sigma: f64,
+    /// The bodies of the recursive (articulated-body) evaluation: segment mass, distance of
+    /// its centre of mass from its proximal joint, centroidal inertia (rods: μh, h/2, μh³/12;
+    /// lumped: the node's mass at the distal end, no inertia).
+    body: [Body; N],
+    /// The ball's mass M (at the tip while attached).
+    ball: f64,
+    /// Solve for the accelerations by the O(N) recursion instead of the dense mass matrix
+    /// (from [`RECURSIVE_FROM`] segments on).
+    recursive: bool,
+}
+
+/// The number of segments from which [`Chain`] solves for the accelerations by the O(N)
+/// articulated-body recursion rather than by the dense LDLᵀ of the mass matrix (O(N³)). Below
+/// it the dense path is as fast (measured: `docs/thrower-flex.md`, "Stiff integration") and
+/// keeps the bits of the paper's N = 3 runs.
+pub const RECURSIVE_FROM: usize = 8;
+
+/// One rigid segment of the recursion: mass (kg), centre-of-mass offset from the proximal
+/// joint along the segment (m), centroidal moment of inertia (kg·m²).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct Body {
+    m: f64,
+    c: f64,
+    ic: f64,
 }
 
 impl<const N: usize> Chain<N> {
@@ -261,7 +285,15 @@ impl<const N: usize> Chain<N> {
             }
         }
         let sigma = face.sign();
+        let mh = spec.stick.mu * h;
+        let body = std::array::from_fn(|j| match spec.stick.mass_model {
+            MassModel::Rods => Body { m: mh, c: 0.5 * h, ic: mh * h * h / 12.0 },
+            MassModel::Lumped => Body { m: if j + 1 == N { 0.5 * mh } else { mh }, c: h, ic: 0.0 },
+        });
         Ok(Self {
+            body,
+            ball: spec.ball_mass,
+            recursive: N >= RECURSIVE_FROM,
             spec: *spec,
             first: spec.first(),
             h,
@@ -343,12 +375,65 @@ impl<const N: usize> Chain<N> {
         attached: bool,
     ) -> Evaluation<N> {
         let w = usize::from(attached);
-        let ah2 = &self.ah2[w];
-        let hs = &self.hs[w];
-        let first = F;
         // G = g − r̈₀, with g = (0, −g).
         let gx = -base.a[0];
         let gy = -self.g - base.a[1];
+        let (acc, ok) = if self.recursive {
+            self.accelerations_recursive::<F>(base, th, om, cs, sn, attached, [gx, gy])
+        } else {
+            self.accelerations_dense::<F>(base, th, om, cs, sn, w, [gx, gy])
+        };
+        let normal_force = if attached {
+            // F·n = σM [(r̈₀ − g)·e⊥_N + h Σ_k (θ̈_k cos(θ_k − θ_N) − θ̇_k² sin(θ_k − θ_N))].
+            let (cn, sn_n) = (cs[N - 1], sn[N - 1]);
+            let mut sum = 0.0;
+            for k in 0..N {
+                let ckn = cs[k] * cn + sn[k] * sn_n;
+                let skn = sn[k] * cn - cs[k] * sn_n;
+                sum += acc[k] * ckn - (om[k] * om[k]) * skn;
+            }
+            self.sigma_m * ((gx * sn_n - gy * cn) + self.h * sum)
+        } else {
+            0.0
+        };
+        Evaluation { acc, normal_force, ok, cos: *cs, sin: *sn }
+    }
+
+    /// The spring and the damper terms of segment j (N·m): k(κ_j Δ_j − Δ_{j+1}) and
+    /// c(κ_j Δ̇_j − Δ̇_{j+1}) (plus the clamp block's damper on segment 0); the torque on the
+    /// segment is minus their sum.
+    #[inline(always)]
+    fn joint_terms(&self, base: &BaseState, th: &[f64; N], om: &[f64; N], j: usize) -> (f64, f64) {
+        let (prev_th, prev_om, kap) = if j == 0 {
+            (base.phi, base.phi_dot, self.kappa1)
+        } else {
+            (th[j - 1], om[j - 1], 1.0)
+        };
+        let (next_d, next_dd) =
+            if j + 1 < N { (th[j + 1] - th[j], om[j + 1] - om[j]) } else { (0.0, 0.0) };
+        let spring = self.k * (kap * (th[j] - prev_th) - next_d);
+        let mut damp = self.c * (kap * (om[j] - prev_om) - next_dd);
+        if j == 0 && self.cb != 0.0 {
+            damp += self.cb * (om[0] - prev_om);
+        }
+        (spring, damp)
+    }
+
+    /// The accelerations from the dense mass matrix: A(Θ) Φ̇ = b by LDLᵀ (O(N³)).
+    #[inline(always)]
+    fn accelerations_dense<const F: usize>(
+        &self,
+        base: &BaseState,
+        th: &[f64; N],
+        om: &[f64; N],
+        cs: &[f64; N],
+        sn: &[f64; N],
+        w: usize,
+        [gx, gy]: [f64; 2],
+    ) -> ([f64; N], bool) {
+        let ah2 = &self.ah2[w];
+        let hs = &self.hs[w];
+        let first = F;
         let mut a = SMatrix::<f64, N, N>::zeros();
         let mut rhs = [0.0; N];
         for j in first..N {
@@ -360,18 +445,7 @@ impl<const N: usize> Chain<N> {
                 }
             }
             let grav = hs[j] * (cs[j] * gy - sn[j] * gx);
-            let (prev_th, prev_om, kap) = if j == 0 {
-                (base.phi, base.phi_dot, self.kappa1)
-            } else {
-                (th[j - 1], om[j - 1], 1.0)
-            };
-            let (next_d, next_dd) =
-                if j + 1 < N { (th[j + 1] - th[j], om[j + 1] - om[j]) } else { (0.0, 0.0) };
-            let spring = self.k * (kap * (th[j] - prev_th) - next_d);
-            let mut damp = self.c * (kap * (om[j] - prev_om) - next_dd);
-            if j == 0 && self.cb != 0.0 {
-                damp += self.cb * (om[0] - prev_om);
-            }
+            let (spring, damp) = self.joint_terms(base, th, om, j);
             rhs[j] = grav - cen - spring - damp;
             for k in first..j {
                 a[(j, k)] = ah2[(j, k)] * (cs[j] * cs[k] + sn[j] * sn[k]);
@@ -394,20 +468,97 @@ impl<const N: usize> Chain<N> {
                 *v = f64::NAN;
             }
         }
-        let normal_force = if attached {
-            // F·n = σM [(r̈₀ − g)·e⊥_N + h Σ_k (θ̈_k cos(θ_k − θ_N) − θ̇_k² sin(θ_k − θ_N))].
-            let (cn, sn_n) = (cs[N - 1], sn[N - 1]);
-            let mut sum = 0.0;
-            for k in 0..N {
-                let ckn = cs[k] * cn + sn[k] * sn_n;
-                let skn = sn[k] * cn - cs[k] * sn_n;
-                sum += acc[k] * ckn - (om[k] * om[k]) * skn;
-            }
-            self.sigma_m * ((gx * sn_n - gy * cn) + self.h * sum)
+        (acc, ok)
+    }
+
+    /// The accelerations by the articulated-body recursion for a planar chain of pinned rigid
+    /// segments (O(N); Featherstone's algorithm reduced to point joints in the plane), in the
+    /// clamp's translating frame, where the clamp point does not accelerate and gravity is
+    /// G = g − r̈₀.
+    ///
+    /// Tip to clamp, the rest of the chain beyond the proximal joint of segment j answers an
+    /// acceleration a of that joint with the force F = Î_j a + f̂_j (2×2 symmetric Î, 2-vector
+    /// f̂; beyond the tip: the attached ball, Î = M·1, f̂ = −M·G, or nothing). With e = (cos θ,
+    /// sin θ), e⊥ = (−sin θ, cos θ), the segment's angular acceleration is
+    /// α = (u − v·a)/D with v = m c e⊥ + h Î e⊥, D = I_c + m c² + h² e⊥·Î e⊥ and
+    /// u = τ + m c e⊥·G + h² ω² e⊥·Î e − h e⊥·f̂, and
+    /// Î_j = m·1 + Î − v vᵀ/D, f̂_j = v u/D − m c ω² e − m G − h ω² Î e + f̂. Clamp to tip,
+    /// a₀ = 0 (or, for P, the imposed segment's tip acceleration) gives every α in turn.
+    /// Equal to the dense solve to rounding (`tests` below), with the same mass matrix.
+    #[inline(always)]
+    fn accelerations_recursive<const F: usize>(
+        &self,
+        base: &BaseState,
+        th: &[f64; N],
+        om: &[f64; N],
+        cs: &[f64; N],
+        sn: &[f64; N],
+        attached: bool,
+        g: [f64; 2],
+    ) -> ([f64; N], bool) {
+        let h = self.h;
+        // Î as (xx, xy, yy); f̂.
+        let (mut ixx, mut ixy, mut iyy, mut fx, mut fy) = if attached {
+            let m = self.ball;
+            (m, 0.0, m, -m * g[0], -m * g[1])
         } else {
-            0.0
+            (0.0, 0.0, 0.0, 0.0, 0.0)
         };
-        Evaluation { acc, normal_force, ok, cos: *cs, sin: *sn }
+        let mut vx = [0.0; N];
+        let mut vy = [0.0; N];
+        let mut uu = [0.0; N];
+        let mut dd = [0.0; N];
+        let mut ok = true;
+        for j in (F..N).rev() {
+            let b = self.body[j];
+            let (ex, ey) = (cs[j], sn[j]);
+            let (px, py) = (-ey, ex);
+            // Î e and Î e⊥.
+            let (iex, iey) = (ixx * ex + ixy * ey, ixy * ex + iyy * ey);
+            let (ipx, ipy) = (ixx * px + ixy * py, ixy * px + iyy * py);
+            let mc = b.m * b.c;
+            let d = b.ic + mc * b.c + h * h * (px * ipx + py * ipy);
+            let v = (mc * px + h * ipx, mc * py + h * ipy);
+            let w2 = om[j] * om[j];
+            let (spring, damp) = self.joint_terms(base, th, om, j);
+            let u =
+                -spring - damp + mc * (px * g[0] + py * g[1]) + h * h * w2 * (px * iex + py * iey)
+                    - h * (px * fx + py * fy);
+            ok &= d > 0.0 && d.is_finite();
+            let inv = 1.0 / d;
+            let k = u * inv;
+            fx += v.0 * k - mc * w2 * ex - b.m * g[0] - h * w2 * iex;
+            fy += v.1 * k - mc * w2 * ey - b.m * g[1] - h * w2 * iey;
+            ixx = b.m + ixx - v.0 * v.0 * inv;
+            ixy -= v.0 * v.1 * inv;
+            iyy = b.m + iyy - v.1 * v.1 * inv;
+            vx[j] = v.0;
+            vy[j] = v.1;
+            uu[j] = u;
+            dd[j] = d;
+        }
+        let mut acc = [0.0; N];
+        // The acceleration of segment F's proximal joint.
+        let (mut ax, mut ay) = (0.0, 0.0);
+        if F == 1 {
+            acc[0] = base.phi_ddot;
+            let w2 = base.phi_dot * base.phi_dot;
+            ax = h * (-sn[0] * base.phi_ddot - w2 * cs[0]);
+            ay = h * (cs[0] * base.phi_ddot - w2 * sn[0]);
+        }
+        for j in F..N {
+            let alpha = (uu[j] - (vx[j] * ax + vy[j] * ay)) / dd[j];
+            acc[j] = alpha;
+            let w2 = om[j] * om[j];
+            ax += h * (-sn[j] * alpha - w2 * cs[j]);
+            ay += h * (cs[j] * alpha - w2 * sn[j]);
+        }
+        if !ok {
+            for v in acc.iter_mut().skip(F) {
+                *v = f64::NAN;
+            }
+        }
+        (acc, ok)
     }
 
     /// Evaluates the equations of motion at `y` with the clamp in `base`: writes ẏ into `dy`
@@ -666,5 +817,84 @@ mod tests {
             check::<5>(seed);
             check::<8>(seed);
         }
+    }
+
+    /// The O(N) recursion and the dense LDLᵀ of the mass matrix are two derivations of the same
+    /// accelerations: they agree to rounding on random states and clamp motions, for every
+    /// variant, both mass models, with and without the ball and the clamp block.
+    fn recursion_matches_dense<const N: usize>() {
+        use crate::base::BaseState;
+        use crate::model::ChainSpec;
+        use crate::params::{Clamp, CupFace, MassModel, StickParams, Variant};
+        let mut seed = 0x9e37_79b9_7f4a_7c15_u64 ^ N as u64;
+        let mut next = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for variant in [Variant::P, Variant::C, Variant::C2k] {
+            for mass_model in [MassModel::Rods, MassModel::Lumped] {
+                for clamp in [Clamp::Rigid, Clamp::Block { stiffness: 40.0, damping: 0.05 }] {
+                    if variant == Variant::P && clamp != Clamp::Rigid {
+                        continue;
+                    }
+                    let stick = StickParams {
+                        segments: N,
+                        variant,
+                        mass_model,
+                        clamp,
+                        ..StickParams::default()
+                    };
+                    let Ok(spec) = ChainSpec::new(stick, 0.0577, 9.81) else { continue };
+                    let mut chain = super::Chain::<N>::new(&spec, CupFace::Forward).unwrap();
+                    for _ in 0..20 {
+                        let phi = next();
+                        let (sp, cp) = phi.sin_cos();
+                        let base = BaseState {
+                            r: [next(), next()],
+                            v: [next(), next()],
+                            a: [30.0 * next(), 30.0 * next()],
+                            phi,
+                            phi_dot: 5.0 * next(),
+                            phi_ddot: 50.0 * next(),
+                            cos_phi: cp,
+                            sin_phi: sp,
+                        };
+                        let th: [f64; N] =
+                            std::array::from_fn(|j| phi + 0.3 * next() + 0.1 * j as f64);
+                        let om: [f64; N] = std::array::from_fn(|_| 8.0 * next());
+                        let y = super::ChainState::new(spec.first(), &th, &om);
+                        for attached in [false, true] {
+                            chain.recursive = false;
+                            let dense = chain.evaluate(&base, &y, attached);
+                            chain.recursive = true;
+                            let rec = chain.evaluate(&base, &y, attached);
+                            assert!(dense.ok && rec.ok);
+                            let scale = dense.acc.iter().fold(1.0_f64, |m, a| m.max(a.abs()));
+                            for j in 0..N {
+                                assert!(
+                                    (dense.acc[j] - rec.acc[j]).abs() <= 1e-10 * scale,
+                                    "N = {N} {variant:?} {mass_model:?} {clamp:?} attached {attached} \
+                                     j = {j}: dense {} recursive {}",
+                                    dense.acc[j],
+                                    rec.acc[j]
+                                );
+                            }
+                            let fscale = dense.normal_force.abs().max(1.0);
+                            assert!((dense.normal_force - rec.normal_force).abs() <= 1e-9 * fscale);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_recursion_matches_the_dense_solve() {
+        recursion_matches_dense::<1>();
+        recursion_matches_dense::<2>();
+        recursion_matches_dense::<3>();
+        recursion_matches_dense::<6>();
+        recursion_matches_dense::<13>();
+        recursion_matches_dense::<32>();
     }
 }

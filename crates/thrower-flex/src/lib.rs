@@ -35,6 +35,7 @@
 
 mod base;
 mod chain;
+mod dynamic;
 mod error;
 pub mod linear;
 mod model;
@@ -45,13 +46,15 @@ mod throw;
 mod trig;
 
 pub use base::{BaseMotion, BaseState, FixedBase, PumaBase, PumaSetup, UniformAcceleration};
-pub use chain::{Chain, ChainState, Energy, Evaluation};
+pub use chain::{Chain, ChainState, Energy, Evaluation, RECURSIVE_FROM};
+pub use dynamic::{AnyFlexThrower, FlexModel, MAX_SEGMENTS, SUPPORTED_SEGMENTS};
 pub use error::{FlexError, Phase};
 pub use model::ChainSpec;
 pub use params::{
     Clamp, CupFace, CupParams, Dissipation, MassModel, RecaptureRule, StickParams, Variant,
 };
 pub use throw::{
-    ACTION_DIM, EVENT_LOG, EventKind, EventLog, FlexConfig, FlexThrower, HeldFrame, STEPS,
-    ShapeFrame, ThrowEvent, ThrowReport, ThrowStats, ballistic_landing,
+    ACTION_DIM, CONVERGED_SEGMENTS, EVENT_LOG, EventKind, EventLog, FlexConfig, FlexThrower,
+    HeldFrame, Integrator, STEPS, ShapeFrame, ThrowEvent, ThrowReport, ThrowStats,
+    ballistic_landing,
 };

@@ -27,7 +27,7 @@ use std::cell::Cell;
 
 use gfi_ode::{
     Control, Direction, Dopri5, Dopri5Options, EventAction, EventFunctions, EventLocator, Observer,
-    Step, StiffnessMode,
+    Radau5, Radau5Options, SecondOrder, Step, StiffnessMode,
 };
 use puma_rccl::{
     Arm, Interpolation, JointLimits, LimitPolicy, PUMA_VELOCITY_LIMITS, VelocitySchedule, puma760,
@@ -38,7 +38,7 @@ use crate::base::{BaseMotion, BaseState, PumaBase, PumaSetup};
 use crate::chain::{Chain, ChainState};
 use crate::error::{FlexError, Phase};
 use crate::model::ChainSpec;
-use crate::params::{CupParams, RecaptureRule, StickParams, finite, positive};
+use crate::params::{CupParams, RecaptureRule, StickParams, Variant, finite, positive};
 use crate::statics::{Sag, SagProblem, SagStats};
 
 /// Steps per throw (the paper's six 200 ms steps).
@@ -87,8 +87,11 @@ pub struct FlexConfig {
     pub record_shape: bool,
     /// Step attempts allowed per integration phase (Hairer's NMAX), 100 000.
     pub max_steps: u64,
-    /// What the integrator's stiffness test does (stop with an error by default).
+    /// What the explicit integrator's stiffness test does (stop with an error by default).
     pub stiffness: StiffnessMode,
+    /// Which integrator throws the stick: Dormand–Prince (the default, the paper's kind of
+    /// method, fastest for small N) or Radau IIA (stiff, for large N; see [`Integrator`]).
+    pub integrator: Integrator,
     /// Stop integrating the stick once the ball can provably not be recaptured: the arm is at
     /// rest and the ball is more than L + R_cup ahead of the clamp, moving away (the chain
     /// reaches no farther than L from the clamp). Exact: the landing is the same (on by
@@ -116,12 +119,41 @@ impl Default for FlexConfig {
             record_shape: false,
             max_steps: 100_000,
             stiffness: StiffnessMode::Stop,
+            integrator: Integrator::Dopri5,
             stop_when_clear: true,
         }
     }
 }
 
+/// Segments of the converged model ([`FlexConfig::converged`]).
+pub const CONVERGED_SEGMENTS: usize = 16;
+
 impl FlexConfig {
+    /// The paper's crude model, as the paper simulated it: N = 3, variant P, Dormand–Prince
+    /// (the [`Default`]).
+    pub fn paper_crude() -> Self {
+        Self::default()
+    }
+
+    /// The converged model (ours): the same stick, ball, cup, arm and limits as the paper's,
+    /// discretised finely enough that its landings no longer move with N —
+    /// [`CONVERGED_SEGMENTS`] segments of variant C2k (the clamp spring 2k, whose frequencies
+    /// converge as O(1/N²)), thrown by Radau IIA at a tolerance whose landings are within
+    /// 1 mm of a 10⁴ times tighter one, over a horizon of 3 s (the stand-in reality's). Chosen from the convergence study in
+    /// `docs/thrower-flex.md` ("Convergence in N"). Build it as
+    /// `FlexThrower::<CONVERGED_SEGMENTS>` or [`crate::AnyFlexThrower`].
+    pub fn converged() -> Self {
+        let mut c = Self::default();
+        c.stick.segments = CONVERGED_SEGMENTS;
+        c.stick.variant = Variant::C2k;
+        c.integrator = Integrator::Radau5;
+        c.tolerance = 1e-5;
+        // The stand-in's horizon: on the finer chains slow ramps release late, from 3 m up,
+        // and land after the paper's 2 s.
+        c.horizon = 3.0;
+        c
+    }
+
     /// Checks every parameter (the stick, the cup, the arm set-up, limits, tolerances, times).
     pub fn validate(&self) -> Result<(), FlexError> {
         self.stick.validate()?;
@@ -179,6 +211,87 @@ impl FlexConfig {
             max_steps: self.max_steps,
             stiffness: self.stiffness,
             ..Dopri5Options::with_tolerance(self.tolerance)
+        }
+    }
+
+    /// Radau5's options for a state of `2m` components (m angles, m rates): the second-order
+    /// structure halves its linear systems.
+    fn radau_options(&self, h0: Option<f64>, m: usize) -> Radau5Options {
+        Radau5Options {
+            h0,
+            max_steps: self.max_steps,
+            second_order: Some(SecondOrder { m1: m, m2: m }),
+            // Hairer's advice for costly Jacobians (ours is 2(N − F) right-hand sides): keep it
+            // while the Newton iteration contracts by 0.1 (his default 0.001 re-evaluates it
+            // after almost every step of a throw; measured in docs/thrower-flex.md).
+            thet: 0.1,
+            ..Radau5Options::with_tolerance(self.tolerance)
+        }
+    }
+}
+
+/// The integrator of the stick's equations of motion. Both share the events, the dense output,
+/// the observers and the error semantics of gfi-ode; the landing of a throw agrees between them
+/// to within the tolerance (`tests/stiff.rs`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum Integrator {
+    /// gfi-ode's Dormand–Prince 5(4) (explicit): the fastest at the paper's N = 3; its step is
+    /// bounded by the stick's highest frequency, which grows like N², so its cost grows like
+    /// N⁴ (N² steps of N² work).
+    #[default]
+    Dopri5,
+    /// gfi-ode's Radau IIA of order 5 (implicit, Hairer's RADAU5) with a finite-difference
+    /// Jacobian and the second-order structure: the step follows the motion, not the stiffest
+    /// mode, so large N throws in practice. Its `tolerance` is Hairer's (internally
+    /// 0.1·tol^(2/3)).
+    Radau5,
+}
+
+/// Where one integration phase ended.
+struct PhaseOut {
+    t: f64,
+    reached_end: bool,
+    h_next: f64,
+}
+
+/// One integration phase (ball attached, or in flight) from `t` to `t_end` with `config`'s
+/// integrator, its work added to `stats`.
+#[allow(clippy::too_many_arguments)]
+fn solve_phase<const N: usize, const F: usize, Sys, O>(
+    config: &FlexConfig,
+    system: &mut Sys,
+    t: f64,
+    y: &mut Free<N, F>,
+    t_end: f64,
+    observer: &mut O,
+    h_next: Option<f64>,
+    phase: Phase,
+    stats: &mut ThrowStats,
+) -> Result<PhaseOut, FlexError>
+where
+    Sys: FnMut(f64, &Free<N, F>, &mut Free<N, F>),
+    O: Observer<Free<N, F>>,
+{
+    let fail = |source| FlexError::Integration { phase, t, source };
+    match config.integrator {
+        Integrator::Dopri5 => {
+            let mut solver = Dopri5::new(config.dopri_options(h_next), y).map_err(fail)?;
+            let out = solver.solve(system, t, y, t_end, observer).map_err(fail)?;
+            add_stats(stats, &out.stats);
+            Ok(PhaseOut { t: out.t, reached_end: out.reached_end, h_next: out.stats.h_next })
+        }
+        Integrator::Radau5 => {
+            let m = N - F;
+            let mut solver = Radau5::new(config.radau_options(h_next, m), y).map_err(fail)?;
+            let out = solver.solve(system, t, y, t_end, observer).map_err(fail)?;
+            let s = &out.stats;
+            stats.rhs_evals += s.rhs_evals;
+            stats.accepted += s.naccpt;
+            stats.rejected += s.nrejct;
+            stats.jacobians += s.njac;
+            stats.factorisations += s.ndec;
+            stats.phases += 1;
+            Ok(PhaseOut { t: out.t, reached_end: out.reached_end, h_next: s.h_next })
         }
     }
 }
@@ -286,6 +399,13 @@ pub struct ThrowStats {
     pub event_evals: u64,
     /// Times the integrator's stiffness test fired (in [`StiffnessMode::Warn`]).
     pub stiffness_warnings: u64,
+    /// Jacobian evaluations ([`Integrator::Radau5`] only; each costs 2(N − F) right-hand sides,
+    /// counted in `rhs_evals`).
+    #[serde(default)]
+    pub jacobians: u64,
+    /// LU factorisations ([`Integrator::Radau5`] only).
+    #[serde(default)]
+    pub factorisations: u64,
     /// Integration phases (solves).
     pub phases: u32,
 }
@@ -400,6 +520,20 @@ impl<const N: usize, const F: usize> gfi_ode::State for Free<N, F> {
     #[inline(always)]
     fn as_mut_slice(&mut self) -> &mut [f64] {
         self.0.tail_mut(2 * F)
+    }
+}
+
+/// Radau5's matrices for the free state: allocated once per phase, when the solver is built
+/// (their size 2(N − F) is not a constant the type system can name).
+impl<const N: usize, const F: usize> gfi_ode::MatrixState for Free<N, F> {
+    type Matrix = Vec<f64>;
+    type Pivots = Vec<usize>;
+    fn zero_matrix(&self) -> Vec<f64> {
+        let n = 2 * (N - F);
+        vec![0.0; n * n]
+    }
+    fn zero_pivots(&self) -> Vec<usize> {
+        vec![0; 2 * (N - F)]
     }
 }
 
@@ -787,6 +921,14 @@ impl<const N: usize> FlexThrower<N> {
         Ok((s, clipped))
     }
 
+    /// The first `count` natural frequencies (Hz) of the stick about its static sag at the
+    /// start pose, with the ball in the cup and the gravity stiffness (faer's generalized
+    /// symmetric eigensolver, [`crate::linear::modes`]).
+    pub fn frequencies(&self, count: usize) -> Result<Vec<f64>, FlexError> {
+        let modes = crate::linear::modes(&self.spec, &self.sag.theta, true, true)?;
+        Ok(modes.omega.iter().take(count).map(|w| w / std::f64::consts::TAU).collect())
+    }
+
     /// The paper's effort of `action`: puma-rccl's discrete sum of squared joint accelerations,
     /// of the schedule the throw would execute.
     pub fn effort(&self, action: &[f64; ACTION_DIM]) -> Result<f64, FlexError> {
@@ -970,11 +1112,18 @@ fn held<const N: usize, const F: usize, B: BaseMotion>(
         let mut system = |tt: f64, yy: &Free<N, F>, dy: &mut Free<N, F>| {
             chain.rhs(&base.state(tt), &yy.0, &mut dy.0, true);
         };
-        let mut solver = Dopri5::new(config.dopri_options(None), &y)
-            .map_err(|source| FlexError::Integration { phase: Phase::Attached, t: t0, source })?;
-        solver
-            .solve(&mut system, t0, &mut y, t1, &mut recorder)
-            .map_err(|source| FlexError::Integration { phase: Phase::Attached, t: t0, source })?;
+        let mut stats = ThrowStats::default();
+        solve_phase(
+            config,
+            &mut system,
+            t0,
+            &mut y,
+            t1,
+            &mut recorder,
+            None,
+            Phase::Attached,
+            &mut stats,
+        )?;
     } else {
         recorder.start(t0, &y);
     }
@@ -1104,17 +1253,22 @@ fn simulate_with<const N: usize, const F: usize, B: BaseMotion>(
                 evals: 0,
             };
             let mut observers = (locator, tracker);
-            let mut solver = Dopri5::new(config.dopri_options(h_next), &y)
-                .map_err(|source| FlexError::Integration { phase: Phase::Attached, t, source })?;
-            let out = solver
-                .solve(&mut system, t, &mut y, t_end, &mut observers)
-                .map_err(|source| FlexError::Integration { phase: Phase::Attached, t, source })?;
+            let out = solve_phase(
+                config,
+                &mut system,
+                t,
+                &mut y,
+                t_end,
+                &mut observers,
+                h_next,
+                Phase::Attached,
+                &mut stats,
+            )?;
             let (locator, tracker) = observers;
             max_deflection = tracker.max_deflection;
             next_out = tracker.next_out;
             stats.event_evals += locator.functions().evals + tracker.evals;
-            add_stats(&mut stats, &out.stats);
-            h_next = Some(out.stats.h_next);
+            h_next = Some(out.h_next);
             let end = if out.reached_end { PhaseEnd::End } else { PhaseEnd::Event(out.t) };
             match end {
                 PhaseEnd::End => {
@@ -1171,8 +1325,6 @@ fn simulate_with<const N: usize, const F: usize, B: BaseMotion>(
                 scratch: y,
                 evals: 0,
             };
-            let mut solver = Dopri5::new(config.dopri_options(h_next), &y)
-                .map_err(|source| FlexError::Integration { phase: Phase::Flying, t, source })?;
             let (out, tracker_out, hit) = if recapture_armed {
                 let fns = RecaptureEvents {
                     chain,
@@ -1202,9 +1354,17 @@ fn simulate_with<const N: usize, const F: usize, B: BaseMotion>(
                     source,
                 })?;
                 let mut observers = (locator, tracker);
-                let out = solver
-                    .solve(&mut system, t, &mut y, stop, &mut observers)
-                    .map_err(|source| FlexError::Integration { phase: Phase::Flying, t, source })?;
+                let out = solve_phase(
+                    config,
+                    &mut system,
+                    t,
+                    &mut y,
+                    stop,
+                    &mut observers,
+                    h_next,
+                    Phase::Flying,
+                    &mut stats,
+                )?;
                 let (locator, tracker) = observers;
                 let f = locator.into_functions();
                 stats.event_evals += f.evals;
@@ -1216,16 +1376,23 @@ fn simulate_with<const N: usize, const F: usize, B: BaseMotion>(
                 (out, tracker, f.recaptured)
             } else {
                 let mut tracker = tracker;
-                let out = solver
-                    .solve(&mut system, t, &mut y, stop, &mut tracker)
-                    .map_err(|source| FlexError::Integration { phase: Phase::Flying, t, source })?;
+                let out = solve_phase(
+                    config,
+                    &mut system,
+                    t,
+                    &mut y,
+                    stop,
+                    &mut tracker,
+                    h_next,
+                    Phase::Flying,
+                    &mut stats,
+                )?;
                 (out, tracker, false)
             };
             max_deflection = tracker_out.max_deflection;
             next_out = tracker_out.next_out;
             stats.event_evals += tracker_out.evals;
-            add_stats(&mut stats, &out.stats);
-            h_next = Some(out.stats.h_next);
+            h_next = Some(out.h_next);
             if hit && !out.reached_end {
                 recaptured = true;
             }

@@ -17,7 +17,8 @@ use clap::{Parser, Subcommand};
 use gfi_experiments::single::{self, LearnerKind, RunOptions, Task};
 use gfi_experiments::table2::{self, Table2Config};
 use gfi_experiments::{
-    ExperimentError, lock, persist, process, protocol, puma, report, runner, sim2real, state, tails,
+    ExperimentError, lock, persist, process, protocol, puma, report, runner, serve, sim2real,
+    state, tails,
 };
 
 /// Exit status for a closed standard output.
@@ -322,6 +323,50 @@ enum Command {
         #[arg(long)]
         accept_new_plant: bool,
     },
+    /// Serve a model as a plant: speak the plant protocol (docs/plant-protocol.md) on standard
+    /// input and output, so that any program can throw on the project's models.
+    Serve {
+        /// The model: `flex` (the flexible PUMA thrower).
+        #[arg(long, value_parser = ["flex"])]
+        plant: String,
+        /// Start from a named model: `crude` (the paper's: N = 3, variant P, explicit
+        /// integration) or `converged` (docs/thrower-flex.md); the flags below override it.
+        #[arg(long, default_value = "crude", value_parser = ["crude", "converged"])]
+        preset: String,
+        /// The reading of the imposed first segment: p (the paper's), c or c2k.
+        #[arg(long, value_parser = parse_variant)]
+        variant: Option<thrower_flex::Variant>,
+        /// Segments N (1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 48, 64).
+        #[arg(long, value_parser = count, allow_negative_numbers = true)]
+        segments: Option<usize>,
+        /// Integrator: dopri5 (explicit) or radau5 (stiff; needed from N of about 8 on).
+        #[arg(long, value_parser = parse_integrator)]
+        integrator: Option<thrower_flex::Integrator>,
+        /// Integrator tolerance (rtol = atol).
+        #[arg(long, value_parser = number, allow_negative_numbers = true)]
+        tolerance: Option<f64>,
+        /// Damping: the first mode's damping ratio ζ₁ (the paper's default 0.02).
+        #[arg(long, value_parser = number, allow_negative_numbers = true)]
+        damping: Option<f64>,
+        /// Recapture rule: paper (the ball takes the cup's state) or plastic.
+        #[arg(long, value_parser = ["paper", "plastic"])]
+        recapture: Option<String>,
+        /// Ball (and cup) mass (kg).
+        #[arg(long, value_parser = number, allow_negative_numbers = true)]
+        ball_mass: Option<f64>,
+        /// Simulated time of a throw from the start of the motion (s).
+        #[arg(long, value_parser = number, allow_negative_numbers = true)]
+        horizon: Option<f64>,
+        /// Gaussian noise on the reported landing (mm, σ), seeded by --seed and the trial id.
+        #[arg(long, default_value_t = 0.0, value_parser = number, allow_negative_numbers = true)]
+        noise_mm: f64,
+        /// Seed of the measurement noise.
+        #[arg(long, default_value_t = 1, value_parser = non_negative_integer, allow_negative_numbers = true)]
+        seed: u64,
+        /// Do not search for the teacher ramps (the hello then names no seeds).
+        #[arg(long)]
+        no_teachers: bool,
+    },
     /// Evaluate a saved learner's table (any state, of any shape) on an evenly spaced grid of
     /// its desired region.
     Evaluate {
@@ -343,6 +388,23 @@ enum Command {
 
 fn parse_task(s: &str) -> Result<Task, String> {
     Task::parse(s).ok_or_else(|| format!("unknown task `{s}` (1d-2.5k, 1d-5k, 1d-10k, 2d)"))
+}
+
+fn parse_variant(s: &str) -> Result<thrower_flex::Variant, String> {
+    match s.to_ascii_lowercase().as_str() {
+        "p" => Ok(thrower_flex::Variant::P),
+        "c" => Ok(thrower_flex::Variant::C),
+        "c2k" => Ok(thrower_flex::Variant::C2k),
+        _ => Err(format!("unknown variant `{s}` (p, c, c2k)")),
+    }
+}
+
+fn parse_integrator(s: &str) -> Result<thrower_flex::Integrator, String> {
+    match s.to_ascii_lowercase().as_str() {
+        "dopri5" => Ok(thrower_flex::Integrator::Dopri5),
+        "radau5" => Ok(thrower_flex::Integrator::Radau5),
+        _ => Err(format!("unknown integrator `{s}` (dopri5, radau5)")),
+    }
 }
 
 fn parse_learner(s: &str) -> Result<LearnerKind, String> {
@@ -769,6 +831,71 @@ fn run(command: Command) -> Result<(), Stop> {
                 "wrote {d}/results.json, {d}/report.md and the figures in {wall:.1} s",
                 d = out.display()
             ));
+            Ok(())
+        }
+        Command::Serve {
+            plant: _,
+            preset,
+            variant,
+            segments,
+            integrator,
+            tolerance,
+            damping,
+            recapture,
+            ball_mass,
+            horizon,
+            noise_mm,
+            seed,
+            no_teachers,
+        } => {
+            let mut c = if preset == "converged" {
+                thrower_flex::FlexConfig::converged()
+            } else {
+                thrower_flex::FlexConfig::default()
+            };
+            if let Some(v) = variant {
+                c.stick.variant = v;
+            }
+            if let Some(n) = segments {
+                c.stick.segments = n;
+                if integrator.is_none() && n >= thrower_flex::RECURSIVE_FROM {
+                    c.integrator = thrower_flex::Integrator::Radau5;
+                }
+            }
+            if let Some(i) = integrator {
+                c.integrator = i;
+            }
+            if let Some(t) = tolerance {
+                c.tolerance = t;
+            }
+            if let Some(z) = damping {
+                c.stick.dissipation = thrower_flex::Dissipation::FirstModeRatio { zeta: z };
+            }
+            if let Some(r) = recapture {
+                c.cup.recapture = if r == "plastic" {
+                    thrower_flex::RecaptureRule::Plastic
+                } else {
+                    thrower_flex::RecaptureRule::PaperReset
+                };
+            }
+            if let Some(m) = ball_mass {
+                c.ball_mass = m;
+            }
+            if let Some(h) = horizon {
+                c.horizon = h;
+            }
+            if noise_mm < 0.0 {
+                return Err(Stop::Failed(format!("invalid --noise-mm {noise_mm}: must be >= 0")));
+            }
+            let name = serve::describe(&c);
+            let mut thrower =
+                thrower_flex::AnyFlexThrower::new(c).map_err(ExperimentError::from)?;
+            let (hello, missing) = serve::flex_hello(&mut thrower, !no_teachers, name);
+            if let Some(e) = missing {
+                note(&format!("serving without teachers: {e}"));
+            }
+            let stdin = io::stdin();
+            serve::serve(&mut thrower, &hello, seed, noise_mm, stdin.lock(), io::stdout().lock())?;
             Ok(())
         }
         Command::Plant {
