@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
 
+mod python;
 mod regress;
 mod tidy;
 
@@ -29,9 +30,13 @@ tasks:
   regress [--only S] the quick variants (Table 2, sim-to-real, PUMA) against fixtures/*_quick.json
                      (S: table2, sim2real or puma, to check one)
   bless [--only S]   rewrites those fixtures from quick runs (the only writer)
-  ci                 what .ci/run runs: fmt check, clippy -D warnings, tests, regress
+  test               the README's test command: cargo test --workspace --locked, then the
+                     Python suites (each in a venv of its own under target/py with its pinned
+                     requirements: the MuJoCo reality's pytest)
+  pytest             the Python suites only
+  ci                 what .ci/run runs: fmt check, clippy -D warnings, test (above), regress
   stress [--load K] [--runs R]
-                     the README's test command (cargo test --workspace --locked) R times
+                     the README's test command (cargo xtask test) R times
                      (default 1) while K busy loops per core (default 4) run beside it: no test
                      may depend on the machine's speed; run it before every submission
   sim-to-real [--quick] [--runs N] [--out DIR] [--force]
@@ -63,6 +68,14 @@ fn main() -> ExitCode {
             Err(e) => usage(&e),
         },
         Some("ci") => ci(),
+        Some("test") => test(),
+        Some("pytest") => match python::pytest(&tidy::workspace_root()) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("== failed: {e}");
+                ExitCode::FAILURE
+            }
+        },
         Some("stress") => stress(rest),
         Some("fuzz") => fuzz(rest),
         Some("sim-to-real") => experiment("sim-to-real", rest),
@@ -252,13 +265,11 @@ fn stress(rest: &[String]) -> ExitCode {
         })
         .collect();
     eprintln!("== {} busy loops ({load} per core on {cores} cores)", loops.len());
-    let root = tidy::workspace_root();
     let mut code = ExitCode::SUCCESS;
     for run in 1..=runs {
-        let args = ["test", "--workspace", "--locked"];
-        eprintln!("== run {run} of {runs}: cargo {}", args.join(" "));
+        eprintln!("== run {run} of {runs}: the README's test command (cargo xtask test)");
         let start = std::time::Instant::now();
-        let ok = matches!(Command::new(cargo()).args(args).current_dir(&root).status(), Ok(s) if s.success());
+        let ok = test() == ExitCode::SUCCESS;
         eprintln!(
             "== run {run}: {} in {:.0} s",
             if ok { "passed" } else { "FAILED" },
@@ -279,10 +290,9 @@ fn stress(rest: &[String]) -> ExitCode {
 /// Runs the CI checks in order and stops at the first failure.
 fn ci() -> ExitCode {
     let root = tidy::workspace_root();
-    let steps: [&[&str]; 3] = [
+    let steps: [&[&str]; 2] = [
         &["fmt", "--all", "--", "--check"],
         &["clippy", "--workspace", "--all-targets", "--locked", "--", "-D", "warnings"],
-        &["test", "--workspace", "--locked"],
     ];
     for args in steps {
         eprintln!("== cargo {}", args.join(" "));
@@ -298,5 +308,33 @@ fn ci() -> ExitCode {
             }
         }
     }
+    if test() != ExitCode::SUCCESS {
+        return ExitCode::FAILURE;
+    }
     regress::regress(None)
+}
+
+/// The README's test command: the workspace's tests, then the Python suites.
+fn test() -> ExitCode {
+    let root = tidy::workspace_root();
+    let args = ["test", "--workspace", "--locked"];
+    eprintln!("== cargo {}", args.join(" "));
+    match Command::new(cargo()).args(args).current_dir(&root).status() {
+        Ok(s) if s.success() => {}
+        Ok(s) => {
+            eprintln!("== failed: cargo {} ({s})", args.join(" "));
+            return ExitCode::FAILURE;
+        }
+        Err(e) => {
+            eprintln!("== could not run cargo: {e}");
+            return ExitCode::FAILURE;
+        }
+    }
+    match python::pytest(&root) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("== failed: {e}");
+            ExitCode::FAILURE
+        }
+    }
 }

@@ -99,9 +99,19 @@ mod tests {
         let root = workspace_root();
         let readme = fs::read_to_string(root.join("README.md")).unwrap();
         let ci = fs::read_to_string(root.join(".ci/run")).unwrap();
-        assert!(readme.contains("cargo xtask reproduce-table2"));
-        assert!(readme.contains("cargo test --workspace"));
-        assert!(ci.contains("cargo test --workspace"));
+        // The README's first code block: the main job, then the test command.
+        let block = readme.split("```sh\n").nth(1).and_then(|b| b.split("```").next()).unwrap();
+        let commands: Vec<&str> = block
+            .lines()
+            .filter_map(|l| l.split('#').next().map(str::trim))
+            .filter(|l| !l.is_empty())
+            .collect();
+        assert_eq!(commands, ["cargo xtask reproduce-table2", "cargo xtask test"]);
+        assert!(ci.lines().any(|l| l.trim() == commands[1]), ".ci/run must run `{}`", commands[1]);
+        // And that command runs the workspace's tests and the Python suites.
+        let main = fs::read_to_string(root.join("xtask/src/main.rs")).unwrap();
+        assert!(main.contains(r#"["test", "--workspace", "--locked"]"#));
+        assert!(main.contains("python::pytest(&root)"));
     }
 
     /// Every number literal of a JSON text, in document order (outside strings).

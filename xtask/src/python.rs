@@ -1,0 +1,88 @@
+//! The Python side of the tests: each suite gets a virtual environment of its own under
+//! `target/py/<name>` with its pinned requirements, then pytest. Rebuilt when its requirements
+//! change (a stamp holds the requirement files' contents); the Rust crates never need Python.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// One Python test suite.
+struct Suite {
+    /// Its venv's name under target/py.
+    name: &'static str,
+    /// Pinned requirement files (relative to the workspace root).
+    requirements: &'static [&'static str],
+    /// Local packages to `pip install` into the venv (built there, e.g. by maturin).
+    packages: &'static [&'static str],
+    /// The pytest arguments (paths relative to the root).
+    tests: &'static [&'static str],
+}
+
+const SUITES: &[Suite] = &[Suite {
+    name: "mujoco",
+    requirements: &["realities/mujoco/requirements.txt"],
+    packages: &[],
+    tests: &["realities/mujoco/tests"],
+}];
+
+fn run(cmd: &mut Command, what: &str) -> Result<(), String> {
+    eprintln!("== {what}");
+    match cmd.status() {
+        Ok(s) if s.success() => Ok(()),
+        Ok(s) => Err(format!("{what}: {s}")),
+        Err(e) => Err(format!("{what}: {e}")),
+    }
+}
+
+fn python3() -> String {
+    std::env::var("PYTHON").unwrap_or_else(|_| "python3".into())
+}
+
+/// The venv of `suite`, created or refreshed as needed; returns its interpreter.
+fn venv(root: &Path, suite: &Suite) -> Result<PathBuf, String> {
+    let dir = root.join("target/py").join(suite.name);
+    let python = dir.join("bin/python");
+    let mut stamp = String::new();
+    for r in suite.requirements {
+        let text = std::fs::read_to_string(root.join(r)).map_err(|e| format!("read {r}: {e}"))?;
+        stamp.push_str(&text);
+    }
+    let stamp_file = dir.join("requirements.stamp");
+    let fresh = std::fs::read_to_string(&stamp_file).ok().as_deref() != Some(stamp.as_str());
+    if fresh || !python.exists() {
+        let _ = std::fs::remove_dir_all(&dir);
+        run(Command::new(python3()).args(["-m", "venv"]).arg(&dir), "python3 -m venv")?;
+        for r in suite.requirements {
+            run(
+                Command::new(&python)
+                    .args(["-m", "pip", "install", "-q", "--disable-pip-version-check", "-r"])
+                    .arg(root.join(r)),
+                &format!("pip install -r {r}"),
+            )?;
+        }
+        std::fs::write(&stamp_file, &stamp).map_err(|e| format!("write the stamp: {e}"))?;
+    }
+    for p in suite.packages {
+        run(
+            Command::new(&python)
+                .args(["-m", "pip", "install", "-q", "--disable-pip-version-check"])
+                .arg(root.join(p)),
+            &format!("pip install {p}"),
+        )?;
+    }
+    Ok(python)
+}
+
+/// Runs every Python suite; stops at the first failure.
+pub(crate) fn pytest(root: &Path) -> Result<(), String> {
+    for suite in SUITES {
+        let python = venv(root, suite)?;
+        run(
+            Command::new(&python)
+                .args(["-m", "pytest", "-q", "-p", "no:cacheprovider"])
+                .args(suite.tests)
+                .current_dir(root),
+            &format!("pytest ({})", suite.name),
+        )?;
+    }
+    Ok(())
+}
