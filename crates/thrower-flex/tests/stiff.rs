@@ -129,3 +129,13 @@ fn a_stiff_throw_over_its_step_budget_is_a_typed_failure() {
         other => panic!("expected a step-budget failure, got {other:?}"),
     }
 }
+
+#[test]
+fn a_horizon_shorter_than_the_command_is_a_typed_error() {
+    let mut c = FlexConfig::converged();
+    c.horizon = 1.0; // the command lasts 6 x 0.2 s
+    match AnyFlexThrower::new(c) {
+        Err(FlexError::InvalidParameter { name: "horizon", value, .. }) => assert_eq!(value, 1.0),
+        other => panic!("expected a horizon error, got {other:?}"),
+    }
+}
