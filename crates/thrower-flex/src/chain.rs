@@ -242,6 +242,8 @@ pub struct Chain<const N: usize> {
     body: [Body; N],
     /// The ball's mass M (at the tip while attached).
     ball: f64,
+    /// The springs' rest angles θ̄ⱼ (rad; all 0 for a straight stick).
+    rest: [f64; N],
     /// Solve for the accelerations by the O(N) recursion instead of the dense mass matrix
     /// (from [`RECURSIVE_FROM`] segments on).
     recursive: bool,
@@ -291,6 +293,7 @@ impl<const N: usize> Chain<N> {
             MassModel::Lumped => Body { m: if j + 1 == N { 0.5 * mh } else { mh }, c: h, ic: 0.0 },
         });
         Ok(Self {
+            rest: std::array::from_fn(|j| spec.stick.rest_angle(j)),
             body,
             ball: spec.ball_mass,
             recursive: N >= RECURSIVE_FROM,
@@ -409,9 +412,12 @@ impl<const N: usize> Chain<N> {
         } else {
             (th[j - 1], om[j - 1], 1.0)
         };
-        let (next_d, next_dd) =
-            if j + 1 < N { (th[j + 1] - th[j], om[j + 1] - om[j]) } else { (0.0, 0.0) };
-        let spring = self.k * (kap * (th[j] - prev_th) - next_d);
+        let (next_d, next_dd) = if j + 1 < N {
+            (th[j + 1] - th[j] - self.rest[j + 1], om[j + 1] - om[j])
+        } else {
+            (0.0, 0.0)
+        };
+        let spring = self.k * (kap * (th[j] - prev_th - self.rest[j]) - next_d);
         let mut damp = self.c * (kap * (om[j] - prev_om) - next_dd);
         if j == 0 && self.cb != 0.0 {
             damp += self.cb * (om[0] - prev_om);
@@ -678,7 +684,7 @@ impl<const N: usize> Chain<N> {
             } else {
                 (th[j - 1], om[j - 1], 1.0)
             };
-            let d = th[j] - prev_th;
+            let d = th[j] - prev_th - self.rest[j];
             let dd = om[j] - prev_om;
             spring += 0.5 * self.k * kap * d * d;
             ray += 0.5 * self.c * kap * dd * dd;

@@ -120,6 +120,7 @@ fn unit_spec(
         mass_model,
         dissipation: Dissipation::None,
         clamp: crate::params::Clamp::Rigid,
+        rest_curvature: 0.0,
     };
     ChainSpec::new(stick, tip_ratio, 0.0)
 }

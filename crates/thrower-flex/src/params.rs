@@ -126,6 +126,13 @@ pub struct StickParams {
     /// The attachment to the flange (rigid by default).
     #[serde(default)]
     pub clamp: Clamp,
+    /// Rest curvature κ̄ (1/m, ours; default 0, the paper's straight stick): the springs act on
+    /// Δθᵢ − θ̄ᵢ with the rest angles θ̄ᵢ = κ̄h at the joints and κ̄h/κ₁ at the clamp (the
+    /// variant's clamp factor: the clamp spring spans h/κ₁), so that without loads the stick
+    /// rests as an arc of radius 1/κ̄ (positive: bending counter-clockwise, the throw's way).
+    /// A real stick is rarely straight; calibration may need it.
+    #[serde(default)]
+    pub rest_curvature: f64,
 }
 
 impl Default for StickParams {
@@ -148,6 +155,19 @@ impl StickParams {
             mass_model: MassModel::Rods,
             dissipation: Dissipation::default(),
             clamp: Clamp::Rigid,
+            rest_curvature: 0.0,
+        }
+    }
+
+    /// The rest angle θ̄ⱼ (rad) of the spring that acts on segment j from its proximal side
+    /// (0-based; j = 0 is the clamp spring): κ̄h/κ₁ for j = 0 (κ₁ the variant's clamp factor),
+    /// κ̄h otherwise.
+    pub fn rest_angle(&self, j: usize) -> f64 {
+        let h = self.length / self.segments as f64;
+        if j == 0 {
+            self.rest_curvature * h / self.variant.clamp_factor()
+        } else {
+            self.rest_curvature * h
         }
     }
 
@@ -157,6 +177,7 @@ impl StickParams {
         positive("stick length", self.length)?;
         positive("EI", self.ei)?;
         positive("mu", self.mu)?;
+        finite("rest curvature", self.rest_curvature)?;
         if self.segments == 0 {
             return Err(FlexError::InvalidSegments {
                 segments: 0,

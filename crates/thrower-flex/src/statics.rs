@@ -60,6 +60,8 @@ pub struct SagProblem {
     /// The clamp spring factor κ₁ ([`crate::StickParams::clamp_spring_factor`]; for a rigid
     /// clamp the variant's: 1 for C, 2 for C2k, irrelevant for P), > 0.
     pub clamp_factor: f64,
+    /// Rest curvature κ̄ (1/m; [`crate::StickParams::rest_curvature`]), 0 for a straight stick.
+    pub rest_curvature: f64,
 }
 
 /// Newton work of a sag solve.
@@ -108,6 +110,18 @@ impl SagProblem {
             tip_load: alpha,
             clamp_angle: 0.0,
             clamp_factor: variant.clamp_factor(),
+            rest_curvature: 0.0,
+        }
+    }
+
+    /// The rest angle θ̄ⱼ of the spring on segment j's proximal side (as
+    /// [`crate::StickParams::rest_angle`]).
+    fn rest(&self, j: usize) -> f64 {
+        let h = self.length / self.segments as f64;
+        if j == 0 {
+            self.rest_curvature * h / self.variant.clamp_factor()
+        } else {
+            self.rest_curvature * h
         }
     }
 
@@ -119,6 +133,7 @@ impl SagProblem {
         non_negative("weight per length", self.weight_per_length)?;
         non_negative("tip load", self.tip_load)?;
         positive("clamp factor", self.clamp_factor)?;
+        finite("rest curvature", self.rest_curvature)?;
         finite("clamp angle", self.clamp_angle)
     }
 
@@ -146,7 +161,7 @@ impl SagProblem {
         let mut v = 0.0;
         for j in self.first()..n {
             let prev = if j == 0 { self.clamp_angle } else { theta[j - 1] };
-            let d = theta[j] - prev;
+            let d = theta[j] - prev - self.rest(j);
             v += 0.5 * nn * if j == 0 { kappa1 } else { 1.0 } * d * d
                 + self.load(j, 1.0) * theta[j].sin();
         }
@@ -173,8 +188,8 @@ impl SagProblem {
                 continue;
             }
             let prev = if j == 0 { self.clamp_angle } else { theta[j - 1] };
-            let own = if j == 0 { kappa1 } else { 1.0 } * (theta[j] - prev);
-            let next = if j + 1 < n { theta[j + 1] - theta[j] } else { 0.0 };
+            let own = if j == 0 { kappa1 } else { 1.0 } * (theta[j] - prev - self.rest(j));
+            let next = if j + 1 < n { theta[j + 1] - theta[j] - self.rest(j + 1) } else { 0.0 };
             r[j] = nn * (own - next) + self.load(j, s) * theta[j].cos();
         }
     }

@@ -818,6 +818,7 @@ impl<const N: usize> FlexThrower<N> {
             tip_load: config.ball_mass * config.gravity,
             clamp_angle: rest.phi,
             clamp_factor: config.stick.clamp_spring_factor(),
+            rest_curvature: config.stick.rest_curvature,
         };
         let sag = problem.solve::<N>(&gfi_ode::NewtonOptions::default())?;
         let y0 = ChainState::new(spec.first(), &sag.theta, &[0.0; N]);

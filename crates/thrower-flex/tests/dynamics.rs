@@ -72,6 +72,7 @@ fn sag_state<const N: usize>(spec: &ChainSpec, phi: f64) -> ChainState<N> {
         tip_load: spec.ball_mass * spec.gravity,
         clamp_angle: phi,
         clamp_factor: spec.stick.clamp_spring_factor(),
+        rest_curvature: spec.stick.rest_curvature,
     };
     let sag = p.solve::<N>(&gfi_ode::NewtonOptions::default()).unwrap();
     ChainState::new(spec.first(), &sag.theta, &[0.0; N])

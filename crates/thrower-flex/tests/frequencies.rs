@@ -208,6 +208,7 @@ fn physical_steel_stick_frequencies() {
             mass_model: MassModel::Rods,
             dissipation: Dissipation::None,
             clamp: thrower_flex::Clamp::Rigid,
+            rest_curvature: 0.0,
         };
         for (with_ball, table) in [(false, "f1_n3_bare"), (true, "f1_n3_ball")] {
             let m = if with_ball { num(&p["ball_mass"]) } else { 0.0 };

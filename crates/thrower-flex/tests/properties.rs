@@ -40,6 +40,7 @@ fn config() -> impl Strategy<Value = FlexConfig> {
                         mass_model: if lumped { MassModel::Lumped } else { MassModel::Rods },
                         dissipation: Dissipation::FirstModeRatio { zeta },
                         clamp: thrower_flex::Clamp::Rigid,
+                        rest_curvature: 0.0,
                     },
                     ball_mass: ball,
                     gravity: g,
