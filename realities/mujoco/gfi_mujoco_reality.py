@@ -111,6 +111,21 @@ def hello(reality, noise_mm):
             f"deep, ball r = {cfg.ball_radius * 1000:g} mm, dt = {cfg.timestep * 1000:g} ms, "
             f"camera σ = {noise_mm:g} mm)"
         ),
+        # The limits every flexible plant of the project declares (docs/plant-protocol.md).
+        "limits": limits_of(cfg),
+    }
+
+
+def limits_of(cfg):
+    """The hello's optional `limits`: joints, velocity limits, travel window, horizon, step."""
+    q_min, q_max, v_max = puma.limits()
+    return {
+        "joints": ["PUMA joint 3", "PUMA joint 5"],
+        "velocity": list(v_max),
+        "travel_lower": list(q_min),
+        "travel_upper": list(q_max),
+        "horizon_s": cfg.horizon,
+        "step_s": P.STEP_TIME,
     }
 
 

@@ -127,6 +127,15 @@ fn run(seed: u64, noise_mm: f64) -> Result<(), String> {
         "goal_upper": [6000.0],
         "seeds": seeds,
         "units": { "result": "mm", "effort": "(rad/s^2)^2", "action": "rad/s" },
+        // The limits every flexible plant of the project declares (docs/plant-protocol.md).
+        "limits": {
+            "joints": ["PUMA joint 3", "PUMA joint 5"],
+            "velocity": t.config().velocity_limits,
+            "travel_lower": t.limits().q_min,
+            "travel_upper": t.limits().q_max,
+            "horizon_s": t.config().horizon,
+            "step_s": t.config().step_time,
+        },
         "name": format!("reality stand-in (N = {SEGMENTS}, C2k, rubber block, plastic recapture, camera σ = {noise_mm} mm)"),
     });
     let stdout = io::stdout();

@@ -17,7 +17,7 @@ PROGRAM = os.path.join(ROOT, "gfi_mujoco_reality.py")
 # The stand-in gfi-reality's hello fields (crates/flex-reality/src/main.rs).
 HELLO_FIELDS = {
     "protocol", "task_dim", "action_dim", "action_lower", "action_upper", "goal_lower",
-    "goal_upper", "seeds", "units", "name",
+    "goal_upper", "seeds", "units", "name", "limits",
 }
 
 
@@ -54,6 +54,11 @@ def test_a_protocol_session():
     assert hello["goal_lower"] == [1430.0] and hello["goal_upper"] == [6000.0]
     assert hello["units"] == {"result": "mm", "effort": "(rad/s^2)^2", "action": "rad/s"}
     assert "MuJoCo" in hello["name"]
+    lim = hello["limits"]
+    assert lim["joints"] == ["PUMA joint 3", "PUMA joint 5"]
+    assert lim["velocity"] == [upper[0], upper[6]]
+    assert lim["horizon_s"] == 3.0 and lim["step_s"] == 0.2
+    assert all(lo < hi for lo, hi in zip(lim["travel_lower"], lim["travel_upper"]))
     seeds = hello["seeds"]
     assert len(seeds) == 3
     amplitudes = []
