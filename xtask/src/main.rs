@@ -32,9 +32,11 @@ tasks:
   bless [--only S]   rewrites those fixtures from quick runs (the only writer)
   test               the README's test command: cargo test --workspace --locked, then the
                      Python suites (each in a venv of its own under target/py with its pinned
-                     requirements: the MuJoCo reality's pytest)
+                     requirements: the MuJoCo reality's and the gfi package's pytest, the
+                     package built from python/ by maturin)
   pytest             the Python suites only
-  ci                 what .ci/run runs: fmt check, clippy -D warnings, test (above), regress
+  ci                 what .ci/run runs: fmt check, clippy -D warnings (the workspace and the
+                     python/ crate), test (above), regress
   stress [--load K] [--runs R]
                      the README's test command (cargo xtask test) R times
                      (default 1) while K busy loops per core (default 4) run beside it: no test
@@ -290,9 +292,21 @@ fn stress(rest: &[String]) -> ExitCode {
 /// Runs the CI checks in order and stops at the first failure.
 fn ci() -> ExitCode {
     let root = tidy::workspace_root();
-    let steps: [&[&str]; 2] = [
+    let steps: [&[&str]; 4] = [
         &["fmt", "--all", "--", "--check"],
         &["clippy", "--workspace", "--all-targets", "--locked", "--", "-D", "warnings"],
+        // The Python package's crate is a workspace of its own.
+        &["fmt", "--manifest-path", "python/Cargo.toml", "--", "--check"],
+        &[
+            "clippy",
+            "--manifest-path",
+            "python/Cargo.toml",
+            "--all-targets",
+            "--locked",
+            "--",
+            "-D",
+            "warnings",
+        ],
     ];
     for args in steps {
         eprintln!("== cargo {}", args.join(" "));

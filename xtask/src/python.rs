@@ -1,5 +1,6 @@
 //! The Python side of the tests: each suite gets a virtual environment of its own under
-//! `target/py/<name>` with its pinned requirements, then pytest. Rebuilt when its requirements
+//! `target/py/<name>` with its pinned requirements (and its local packages installed, the
+//! `gfi` package built by maturin), then pytest from the workspace root. Rebuilt when its requirements
 //! change (a stamp holds the requirement files' contents); the Rust crates never need Python.
 
 use std::path::{Path, PathBuf};
@@ -13,16 +14,38 @@ struct Suite {
     requirements: &'static [&'static str],
     /// Local packages to `pip install` into the venv (built there, e.g. by maturin).
     packages: &'static [&'static str],
+    /// Cargo commands to run first (what the suite's tests call, e.g. the `gfi` binary).
+    cargo_first: &'static [&'static [&'static str]],
     /// The pytest arguments (paths relative to the root).
     tests: &'static [&'static str],
 }
 
-const SUITES: &[Suite] = &[Suite {
-    name: "mujoco",
-    requirements: &["realities/mujoco/requirements.txt"],
-    packages: &[],
-    tests: &["realities/mujoco/tests"],
-}];
+const SUITES: &[Suite] = &[
+    Suite {
+        name: "mujoco",
+        requirements: &["realities/mujoco/requirements.txt"],
+        packages: &[],
+        cargo_first: &[],
+        tests: &["realities/mujoco/tests"],
+    },
+    // The Python package: built from python/ by maturin (pip), tested against the `gfi`
+    // binary (state files both ways).
+    Suite {
+        name: "gfi",
+        requirements: &["python/requirements-dev.txt"],
+        packages: &["python"],
+        cargo_first: &[&[
+            "build",
+            "--release",
+            "--locked",
+            "-p",
+            "gfi-experiments",
+            "--bin",
+            "gfi",
+        ]],
+        tests: &["python/tests"],
+    },
+];
 
 fn run(cmd: &mut Command, what: &str) -> Result<(), String> {
     eprintln!("== {what}");
@@ -75,6 +98,12 @@ fn venv(root: &Path, suite: &Suite) -> Result<PathBuf, String> {
 /// Runs every Python suite; stops at the first failure.
 pub(crate) fn pytest(root: &Path) -> Result<(), String> {
     for suite in SUITES {
+        for args in suite.cargo_first {
+            run(
+                Command::new(crate::cargo()).args(*args).current_dir(root),
+                &format!("cargo {}", args.join(" ")),
+            )?;
+        }
         let python = venv(root, suite)?;
         run(
             Command::new(&python)
