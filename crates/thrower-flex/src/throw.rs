@@ -194,13 +194,6 @@ impl FlexConfig {
         }
         positive("event tolerance", self.event_tolerance)?;
         positive("horizon", self.horizon)?;
-        if self.horizon < STEPS as f64 * self.step_time {
-            return Err(FlexError::InvalidParameter {
-                name: "horizon",
-                value: self.horizon,
-                reason: "must cover the command (six steps of the step time)",
-            });
-        }
         positive("output interval", self.output_interval)?;
         if self.max_steps == 0 {
             return Err(FlexError::InvalidParameter {

@@ -131,11 +131,14 @@ fn a_stiff_throw_over_its_step_budget_is_a_typed_failure() {
 }
 
 #[test]
-fn a_horizon_shorter_than_the_command_is_a_typed_error() {
+fn a_horizon_shorter_than_the_command_is_a_typed_failure_of_the_throw() {
+    // The command lasts 6 x 0.2 s; a horizon of 0.5 s ends while the ball is still in the cup
+    // (the explicit path's own tests cover the same for N = 3).
     let mut c = FlexConfig::converged();
-    c.horizon = 1.0; // the command lasts 6 x 0.2 s
-    match AnyFlexThrower::new(c) {
-        Err(FlexError::InvalidParameter { name: "horizon", value, .. }) => assert_eq!(value, 1.0),
-        other => panic!("expected a horizon error, got {other:?}"),
+    c.horizon = 0.5;
+    let mut t = AnyFlexThrower::new(c).unwrap();
+    match t.throw(&whip()) {
+        Err(FlexError::NeverReleased { horizon, .. }) => assert_eq!(horizon, 0.5),
+        other => panic!("expected NeverReleased, got {other:?}"),
     }
 }
