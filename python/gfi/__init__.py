@@ -31,7 +31,15 @@ from ._errors import (
     ProposalError,
     StateError,
 )
-from ._gfi import FORMAT_VERSION, MAX_ACTION_DIM, MAX_TASK_DIM, METHODS, Batch, Learner
+from ._gfi import (
+    FORMAT_VERSION,
+    MAX_ACTION_DIM,
+    MAX_PENDING,
+    MAX_TASK_DIM,
+    METHODS,
+    Batch,
+    Learner,
+)
 
 __all__ = [
     "Learner",
@@ -47,6 +55,7 @@ __all__ = [
     "METHODS",
     "MAX_TASK_DIM",
     "MAX_ACTION_DIM",
+    "MAX_PENDING",
     "FORMAT_VERSION",
 ]
 

@@ -17,7 +17,8 @@ class GfiError(Exception):
 
 class ConfigError(GfiError, ValueError):
     """A configuration, a shape or an input out of range (bounds with lower > upper, a wrong
-    array shape, an action outside the bounds, ``k <= 0``, an unknown keyword, ...)."""
+    array shape, an action outside the bounds, ``k <= 0``, more than ``MAX_PENDING`` proposals
+    pending, an unknown keyword, ...)."""
 
 
 class OutcomeError(GfiError, ValueError):
@@ -26,8 +27,8 @@ class OutcomeError(GfiError, ValueError):
 
 
 class ProposalError(GfiError):
-    """An id that is not pending (never asked for, or told before), a proposal pending where
-    none may be, or more pending proposals than the learner holds."""
+    """An id that is not pending (never asked for, told before, or given twice in one call), or
+    a proposal pending where none may be (``seed``)."""
 
 
 class StateError(GfiError):
@@ -42,5 +43,5 @@ class EmptyTableError(GfiError):
 
 class PlantFailure(GfiError):
     """Raised by a plant to report a failed trial (the ball never landed, a limit was hit):
-    :meth:`gfi.Learner.learn` stores it as a failed entry and goes on. Its text is the
-    reason."""
+    :meth:`gfi.Learner.learn` stores it as a failed entry and goes on (also when raised in a
+    worker thread, ``workers > 1``). Its text is the reason."""

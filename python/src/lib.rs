@@ -21,19 +21,24 @@ use pyo3::types::{PyByteArray, PyBytes, PyDict, PyTuple};
 
 use crate::error::{IntoPy, Kind, class, raise, to_py};
 use crate::plants::{Rigid, RigidThrower};
-use crate::shape::{Asked, FromBytes, MAX_ACTION_DIM, MAX_TASK_DIM, New, Rule, Shaped, Told};
+use crate::shape::{
+    Asked, FromBytes, MAX_ACTION_DIM, MAX_PENDING, MAX_TASK_DIM, New, Rule, Shaped, Told,
+};
 
-/// Proposals asked for together: their ids, actions, goals and origins (row i of each belongs
-/// to ``ids[i]``). The arrays are read-only: execute the actions as given.
+/// Proposals asked for together: their ids, actions, goals, origins and sources (row i of
+/// each belongs to ``ids[i]``). The arrays are read-only: execute the actions as given.
 ///
 /// ``goals`` holds NaN where a proposal has no goal (random fill-in). ``origins`` names how
 /// each action was produced: ``"local-modification"``, ``"combination"``, ``"local-linear"``,
-/// ``"uniform"`` or ``"random"``.
+/// ``"uniform"`` or ``"random"``. ``sources`` is the table row (an index into
+/// :meth:`Learner.table`'s arrays) a proposal's local candidates were built around, -1 where
+/// none: the proposals of one batch aim at different goals from different entries.
 #[pyclass(module = "gfi", frozen)]
 pub struct Batch {
     ids: Py<PyArray1<i64>>,
     actions: Py<PyArray2<f64>>,
     goals: Py<PyArray2<f64>>,
+    sources: Py<PyArray1<i64>>,
     origins: Vec<String>,
 }
 
@@ -47,6 +52,7 @@ impl Batch {
     fn new(py: Python<'_>, asked: &[Asked], n: usize, m: usize) -> PyResult<Self> {
         let k = asked.len();
         let ids: Vec<i64> = asked.iter().map(|a| a.id as i64).collect();
+        let sources: Vec<i64> = asked.iter().map(|a| a.source.map_or(-1, |s| s as i64)).collect();
         let mut actions = Vec::with_capacity(k * m);
         let mut goals = Vec::with_capacity(k * n);
         for a in asked {
@@ -60,6 +66,7 @@ impl Batch {
             ids: frozen(PyArray1::from_vec(py, ids))?.unbind(),
             actions: frozen(PyArray1::from_vec(py, actions).reshape([k, m])?)?.unbind(),
             goals: frozen(PyArray1::from_vec(py, goals).reshape([k, n])?)?.unbind(),
+            sources: frozen(PyArray1::from_vec(py, sources))?.unbind(),
             origins: asked.iter().map(|a| origin_name(a.origin)).collect(),
         })
     }
@@ -83,6 +90,12 @@ impl Batch {
     #[getter]
     fn goals<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         self.goals.bind(py).clone()
+    }
+
+    /// The table row each proposal was built around (int64, k; -1 where none).
+    #[getter]
+    fn sources<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i64>> {
+        self.sources.bind(py).clone()
     }
 
     /// How each action was produced (k names).
@@ -181,6 +194,14 @@ enum Answer {
     Failure(String),
 }
 
+/// What `learn_callable` did, in order, to replay it.
+enum Op {
+    /// Proposals asked for (their number is what was asked).
+    Ask(Vec<Asked>),
+    /// An outcome told.
+    Tell(u64, Answer),
+}
+
 impl Answer {
     fn told(&self) -> Told<'_> {
         match self {
@@ -224,15 +245,18 @@ impl Learner {
     }
 
     /// `ProposalError` unless every id is pending and none repeats (what `record` would say,
-    /// checked for all before any is stored).
+    /// checked for all before any is stored). Ids are issued in increasing order, the next
+    /// being executions + pending + 1 (`docs/gfi-core.md`, *Batches*): an id not pending below
+    /// that was told before, one at or above it was never asked for.
     fn check_pending(&self, ids: &[u64]) -> PyResult<()> {
         let pending: Vec<u64> = self.inner.pending().iter().map(|p| p.id).collect();
+        let next = self.inner.iteration().saturating_add(pending.len() as u64 + 1);
         for (i, id) in ids.iter().enumerate() {
             if ids[..i].contains(id) {
                 return Err(raise(Kind::Proposal, format!("id {id} is given twice")));
             }
-            if !pending.contains(id) {
-                let e = if *id <= self.inner.iteration() {
+            if pending.binary_search(id).is_err() {
+                let e = if *id < next {
                     GfiError::AlreadyRecorded { id: *id }
                 } else {
                     GfiError::UnknownProposal { id: *id, pending: pending.first().copied() }
@@ -248,15 +272,18 @@ impl Learner {
         (k > 1).then(|| self.inner.clone_box())
     }
 
-    fn refuse_batch(k: u64, what: &str) -> PyErr {
-        raise(
-            Kind::Proposal,
-            format!(
-                "{what}: more than one pending proposal needs the batch learner, which this \
-                 gfi-core does not have yet (it holds one pending proposal); ask(1), tell its \
-                 outcome, then ask again (k = {k})"
-            ),
-        )
+    /// `ConfigError` for a batch size above what the core holds pending.
+    fn check_batch(k: u64, what: &str, pending: usize) -> PyResult<usize> {
+        match usize::try_from(k) {
+            Ok(k) if k <= MAX_PENDING => Ok(k),
+            _ => Err(raise(
+                Kind::Config,
+                format!(
+                    "{what} = {k}: at most {MAX_PENDING} proposals can be pending at once \
+                     ({pending} are)"
+                ),
+            )),
+        }
     }
 
     fn wrap(inner: Box<dyn Shaped>, method: String) -> Self {
@@ -283,12 +310,25 @@ impl Learner {
         Ok(Self::wrap(inner, method))
     }
 
-    /// Calls the Python plant on one action.
+    /// Calls the Python plant on one action, in this thread.
     fn call_plant(plant: &Bound<'_, PyAny>, asked: &Asked, n: usize) -> PyResult<Answer> {
         let py = plant.py();
         // A copy of its own: the plant may change it, the learner keeps what it proposed.
         let action = PyArray1::from_slice(py, &asked.action);
-        let returned = match plant.call1((action,)) {
+        Self::answer_of(py, plant.call1((action,)), asked, n)
+    }
+
+    /// What the plant's call gave (its return value or the exception it raised) as an answer:
+    /// a `PlantFailure` is a failed trial, any other exception goes up, and a return value that
+    /// is not `(result, effort)` with a finite result of `n` values and a finite effort >= 0 is
+    /// an `OutcomeError` naming the proposal.
+    fn answer_of(
+        py: Python<'_>,
+        called: PyResult<Bound<'_, PyAny>>,
+        asked: &Asked,
+        n: usize,
+    ) -> PyResult<Answer> {
+        let returned = match called {
             Ok(r) => r,
             Err(e) if e.is_instance(py, class(py, "PlantFailure")?.as_any()) => {
                 let reason = e.value(py).str().map(|s| s.to_string()).unwrap_or_default();
@@ -330,68 +370,144 @@ impl Learner {
         }
     }
 
-    /// `learn` on a Python callable: one trial at a time, the GIL held only for the call.
+    /// `learn` on a Python callable, `workers` trials in flight.
+    ///
+    /// The protocol (the same for any timing, hence the same bits): before each tell, the
+    /// pending proposals are topped up to `min(workers, trials left)` (`ask` of the
+    /// difference), the oldest that many are running, and the oldest pending one is told once
+    /// its plant call returns. So proposals already pending before the call are executed first,
+    /// results that come back early wait for their turn, and `workers = 1` is ask(1) / call /
+    /// tell, in this thread. With `workers > 1` the plant is called from a
+    /// `concurrent.futures.ThreadPoolExecutor` of `workers` threads (the GIL released by Rust
+    /// while the learner computes).
     ///
     /// A trial whose plant raises (anything but `PlantFailure`) or returns garbage must leave
     /// no trace, its proposal's random draws included. Copying the learner before every trial
     /// would cost O(table) per trial, so the learner is copied once, here, and on such an
-    /// error it is rebuilt from that copy by replaying the trials this call told (the same
-    /// state and the same answers give the same proposals, to the bit; checked as it goes).
+    /// error it is rebuilt from that copy by replaying this call's asks and tells up to its
+    /// last tell (the same state and the same answers give the same proposals, to the bit;
+    /// checked as it goes). Proposals asked before that tell and not told (in flight with
+    /// `workers > 1`, the failing one included) stay pending.
     fn learn_callable(
         &mut self,
         py: Python<'_>,
         plant: &Bound<'_, PyAny>,
         trials: u64,
+        workers: usize,
     ) -> PyResult<()> {
-        let n = self.n();
-        let start = match trials {
-            0 => return Ok(()),
-            _ => self.inner.clone_box(),
+        if trials == 0 {
+            return Ok(());
+        }
+        let start = self.inner.clone_box();
+        let pool = if workers > 1 {
+            let kwargs = PyDict::new(py);
+            kwargs.set_item("max_workers", workers)?;
+            kwargs.set_item("thread_name_prefix", "gfi-plant")?;
+            let futures = py.import("concurrent.futures")?;
+            let executor = futures.getattr("ThreadPoolExecutor")?.call((), Some(&kwargs))?;
+            Some((executor, futures.getattr("wait")?))
+        } else {
+            None
         };
-        let mut told: Vec<(Asked, Answer)> = Vec::new();
-        for _ in 0..trials {
-            // Between trials the learner is whole: an interrupt leaves it as it is.
-            py.check_signals()?;
-            let asked = {
-                let inner = &mut self.inner;
-                py.detach(|| inner.ask(1)).py_err()?
-            };
-            let mut answers = Vec::with_capacity(asked.len());
-            for a in &asked {
-                match Self::call_plant(plant, a, n) {
-                    Ok(answer) => answers.push(answer),
-                    Err(e) => {
-                        self.inner = start;
-                        return Err(self.replay(py, &told).err().unwrap_or(e));
-                    }
-                }
+        let mut ops: Vec<Op> = Vec::new();
+        let run = self.run_trials(py, plant, trials, workers, pool.as_ref(), &mut ops);
+        if let Some((executor, _)) = &pool {
+            // Calls not started are cancelled, running ones finish: no thread outlives learn.
+            let kwargs = PyDict::new(py);
+            kwargs.set_item("wait", true)?;
+            kwargs.set_item("cancel_futures", true)?;
+            let shut = executor.call_method("shutdown", (), Some(&kwargs));
+            if run.is_ok() {
+                shut?;
             }
-            let inner = &mut self.inner;
-            let recorded = py.detach(|| {
-                for (a, answer) in asked.iter().zip(&answers) {
-                    inner.record(a.id, answer.told())?;
-                }
-                Ok(())
-            });
-            if let Err(e) = recorded {
-                self.inner = start;
-                return Err(self.replay(py, &told).err().unwrap_or_else(|| to_py(e)));
-            }
-            told.extend(asked.into_iter().zip(answers));
+        }
+        if let Err(e) = run {
+            self.inner = start;
+            let last_tell = ops.iter().rposition(|op| matches!(op, Op::Tell(..)));
+            ops.truncate(last_tell.map_or(0, |i| i + 1));
+            return Err(self.replay(py, &ops).err().unwrap_or(e));
         }
         Ok(())
     }
 
-    /// Tells `told` again, in order, each after asking for it anew (see `learn_callable`).
-    fn replay(&mut self, py: Python<'_>, told: &[(Asked, Answer)]) -> PyResult<()> {
+    /// The trials of `learn_callable`, each ask and tell logged in `ops`.
+    fn run_trials(
+        &mut self,
+        py: Python<'_>,
+        plant: &Bound<'_, PyAny>,
+        trials: u64,
+        workers: usize,
+        pool: Option<&(Bound<'_, PyAny>, Bound<'_, PyAny>)>,
+        ops: &mut Vec<Op>,
+    ) -> PyResult<()> {
+        let n = self.n();
+        let mut running: std::collections::HashMap<u64, Bound<'_, PyAny>> = Default::default();
+        for told in 0..trials {
+            // Between trials the learner is whole: an interrupt leaves it as it is.
+            py.check_signals()?;
+            let want = usize::try_from(trials - told).map_or(workers, |left| left.min(workers));
+            let have = self.inner.pending_count();
+            if have < want {
+                let inner = &mut self.inner;
+                let asked = py.detach(|| inner.ask(want - have)).py_err()?;
+                ops.push(Op::Ask(asked));
+            }
+            let pending = self.inner.pending();
+            let Some(oldest) = pending.first().cloned() else {
+                return Err(pyo3::exceptions::PyRuntimeError::new_err(
+                    "internal error: learn() found no pending proposal after asking; please \
+                     report it",
+                ));
+            };
+            let answer = match pool {
+                None => Self::call_plant(plant, &oldest, n)?,
+                Some((executor, wait)) => {
+                    for a in pending.iter().take(want) {
+                        if let std::collections::hash_map::Entry::Vacant(slot) = running.entry(a.id)
+                        {
+                            let action = PyArray1::from_slice(py, &a.action);
+                            slot.insert(executor.call_method1("submit", (plant, action))?);
+                        }
+                    }
+                    let Some(future) = running.remove(&oldest.id) else {
+                        return Err(pyo3::exceptions::PyRuntimeError::new_err(
+                            "internal error: learn() lost a running trial; please report it",
+                        ));
+                    };
+                    // Waits in slices, so that Ctrl-C is seen while the plant runs.
+                    while !future.call_method0("done")?.is_truthy()? {
+                        let kwargs = PyDict::new(py);
+                        kwargs.set_item("timeout", 0.05)?;
+                        wait.call((vec![future.clone()],), Some(&kwargs))?;
+                        py.check_signals()?;
+                    }
+                    Self::answer_of(py, future.call_method0("result"), &oldest, n)?
+                }
+            };
+            let inner = &mut self.inner;
+            py.detach(|| inner.record(oldest.id, answer.told())).py_err()?;
+            ops.push(Op::Tell(oldest.id, answer));
+        }
+        Ok(())
+    }
+
+    /// Does `ops` again, in order, each ask checked to propose what it proposed before (see
+    /// `learn_callable`).
+    fn replay(&mut self, py: Python<'_>, ops: &[Op]) -> PyResult<()> {
         let inner = &mut self.inner;
         let diverged = py.detach(|| {
-            for (was, answer) in told {
-                let again = inner.ask(1)?;
-                if again.first() != Some(was) {
-                    return Ok(Some(was.id));
+            for op in ops {
+                match op {
+                    Op::Ask(was) => {
+                        let again = inner.ask(was.len())?;
+                        if again != *was {
+                            return Ok(Some(was.first().map_or(0, |a| a.id)));
+                        }
+                    }
+                    Op::Tell(id, answer) => {
+                        inner.record(*id, answer.told())?;
+                    }
                 }
-                inner.record(was.id, answer.told())?;
             }
             Ok(None)
         });
@@ -405,13 +521,37 @@ impl Learner {
     }
 
     /// `learn` on a native plant: the core's own loop (with the plant's effort model), in
-    /// slices of about 50 ms without the GIL, Ctrl-C checked between them.
+    /// slices of about 50 ms without the GIL, Ctrl-C checked between them. `workers` = 1 is
+    /// `step`; more run the protocol of `learn_callable` (pending topped up to `min(workers,
+    /// trials left)` with `propose_batch(plant, ..)`, the oldest executed and recorded), in
+    /// this thread: a throw takes microseconds, so there is nothing to run in parallel, and
+    /// the table is the one `workers` equally fast plants would fill.
     fn learn_native<const N: usize, const M: usize, P: Plant<N, M> + Send>(
         py: Python<'_>,
         learner: &mut CoreLearner<N, M>,
         plant: &mut P,
         trials: u64,
+        workers: usize,
     ) -> PyResult<()> {
+        let trial = |learner: &mut CoreLearner<N, M>, plant: &mut P, left: u64| {
+            if workers == 1 {
+                return learner.step(plant).map(drop);
+            }
+            let want = usize::try_from(left).map_or(workers, |left| left.min(workers));
+            let have = learner.pending_count();
+            if have < want {
+                learner.propose_batch(&*plant, want - have)?;
+            }
+            let Some(p) = learner.pending() else {
+                return Err(GfiError::InvalidConfig {
+                    name: "batch size",
+                    value: want as f64,
+                    reason: "internal error: no proposal pending after asking",
+                });
+            };
+            let outcome = plant.execute(&p.action);
+            learner.record(p.id, outcome).map(drop)
+        };
         let mut done = 0;
         while done < trials {
             py.check_signals()?;
@@ -419,7 +559,7 @@ impl Learner {
                 let start = Instant::now();
                 let mut steps = 0;
                 while done + steps < trials {
-                    if let Err(e) = learner.step(plant) {
+                    if let Err(e) = trial(learner, plant, trials - done - steps) {
                         return (steps, Err(e));
                     }
                     steps += 1;
@@ -486,20 +626,35 @@ impl Learner {
         Ok(Self::wrap(inner, method.to_owned()))
     }
 
-    /// Proposes ``k`` trials: a :class:`Batch` of ids and actions to execute, whose outcomes
-    /// go back through :meth:`tell` or :meth:`tell_failure`. A proposal stays pending (and is
-    /// saved with the state) until it is told: asking again before that returns it again.
+    /// Proposes ``k`` new trials: a :class:`Batch` of ids and actions to execute, whose
+    /// outcomes go back through :meth:`tell` or :meth:`tell_failure`, in any order. Every call
+    /// adds ``k`` proposals to those already pending (see :attr:`pending`), made with the
+    /// pending ones treated as in flight, so that they differ: different goals, built around
+    /// different entries (``batch.sources``), not ``k`` perturbations of one entry. A
+    /// proposal stays pending (and is saved with the state) until it is told. For ``k``
+    /// workers: ``ask(k)`` once, then ``ask(1)`` after each outcome told. ``k`` < 1 and more
+    /// than ``MAX_PENDING`` (4096) pending in all raise :class:`ConfigError`.
     ///
-    /// This build's core holds one pending proposal: ``k`` > 1 raises :class:`ProposalError`.
+    /// >>> import gfi
+    /// >>> thrower = gfi.plants.RigidThrower()
+    /// >>> learner = gfi.Learner(bounds=thrower.bounds, region=([0.0], [2500.0]), seed=1)
+    /// >>> teacher = thrower.teacher_actions()
+    /// >>> learner.seed(teacher, *thrower.evaluate(teacher))
+    /// >>> batch = learner.ask(4)                  # four trials for four workers
+    /// >>> batch.ids.tolist()
+    /// [4, 5, 6, 7]
+    /// >>> len(set(batch.goals[:, 0].tolist()))    # four different goals
+    /// 4
+    /// >>> for i in (2, 0, 3, 1):                  # answered in any order
+    /// ...     learner.tell(batch.ids[i], *thrower(batch.actions[i]))
+    /// >>> learner.iterations, learner.pending
+    /// (7, None)
     #[pyo3(signature = (k = 1))]
     fn ask(&mut self, py: Python<'_>, k: i128) -> PyResult<Batch> {
         let k = convert::at_least(k, "k", 1)?;
-        if k > 1 {
-            return Err(Self::refuse_batch(k, &format!("ask(k={k})")));
-        }
         let (n, m) = (self.n(), self.m());
         let inner = &mut self.inner;
-        let asked = py.detach(|| inner.ask(k as usize)).py_err()?;
+        let asked = py.detach(|| inner.ask(usize::try_from(k).unwrap_or(usize::MAX))).py_err()?;
         Batch::new(py, &asked, n, m)
     }
 
@@ -605,10 +760,22 @@ impl Learner {
     /// (result, effort)`` is a Python callable (it may raise :class:`PlantFailure` for a
     /// failed trial, which is stored as one), or a plant of :mod:`gfi.plants`, which runs in
     /// Rust without the GIL and lends the learner its effort model (as ``gfi run`` does, to
-    /// the bit). If the plant raises anything else or returns garbage, the exception goes up
-    /// and the learner is as it was after the last trial told (the failed trial leaves no
-    /// trace). ``workers`` > 1 runs that many plants at once, which needs several pending
-    /// proposals: this build raises :class:`ProposalError` for it.
+    /// the bit). Proposals already pending are executed first (oldest first), then new ones.
+    ///
+    /// ``workers`` = k > 1 keeps k trials in flight, calling a Python plant from a
+    /// ``concurrent.futures.ThreadPoolExecutor`` of k threads (the plant must be safe to call
+    /// from several threads at once; the GIL is released while the learner computes, so a
+    /// plant that waits — a simulator in another process, a robot, ``time.sleep`` — runs k at
+    /// a time). The outcomes are told in id order, whatever order they come back in: before
+    /// each tell the pending proposals are topped up to ``min(k, trials left)`` and the oldest
+    /// is told once its call returns, so the same seed gives the same bits for any timing
+    /// (those of ``ask(k)``, then tell the oldest and ``ask(1)``, by hand). A native plant
+    /// runs the same protocol in Rust, one throw after another (a throw takes microseconds).
+    ///
+    /// If the plant raises anything else or returns garbage, the exception goes up and the
+    /// learner is as it was after the last trial told: with ``workers`` = 1 the failed trial
+    /// leaves no trace; with more, the trials then in flight (the failed one among them) stay
+    /// pending, to be told or executed by the next ``learn``.
     #[pyo3(signature = (plant, trials, workers = 1))]
     fn learn(
         &mut self,
@@ -619,9 +786,7 @@ impl Learner {
     ) -> PyResult<()> {
         let trials = convert::at_least(trials, "trials", 0)?;
         let workers = convert::at_least(workers, "workers", 1)?;
-        if workers > 1 {
-            return Err(Self::refuse_batch(workers, &format!("learn(workers={workers})")));
-        }
+        let workers = Self::check_batch(workers, "workers", self.inner.pending_count())?;
         if let Ok(native) = plant.cast::<RigidThrower>() {
             let (n, m) = (self.n(), self.m());
             let mismatch = || {
@@ -638,11 +803,11 @@ impl Learner {
             return match native.get().plant.clone() {
                 Rigid::One(mut t) => {
                     let l = self.inner.as_any_mut().downcast_mut::<CoreLearner<1, 12>>();
-                    Self::learn_native(py, l.ok_or_else(mismatch)?, &mut t, trials)
+                    Self::learn_native(py, l.ok_or_else(mismatch)?, &mut t, trials, workers)
                 }
                 Rigid::Two(mut t) => {
                     let l = self.inner.as_any_mut().downcast_mut::<CoreLearner<2, 18>>();
-                    Self::learn_native(py, l.ok_or_else(mismatch)?, &mut t, trials)
+                    Self::learn_native(py, l.ok_or_else(mismatch)?, &mut t, trials, workers)
                 }
             };
         }
@@ -652,7 +817,7 @@ impl Learner {
                 format!("plant: {} is not callable", convert::short_repr(plant)),
             ));
         }
-        self.learn_callable(py, plant, trials)
+        self.learn_callable(py, plant, trials, workers)
     }
 
     /// The operation-mode answer for each goal of ``goals`` (g × N; a vector when N = 1 or
@@ -748,7 +913,7 @@ impl Learner {
     }
 
     /// The whole state as bytes: the format of the ``gfi`` tool's state files (magic, version,
-    /// checksum), the pending proposal and the metadata included.
+    /// checksum), every pending proposal and the metadata included.
     fn to_bytes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
         let inner = &self.inner;
         let bytes = py.detach(|| inner.to_bytes()).py_err()?;
@@ -814,7 +979,8 @@ impl Learner {
         self.inner.iteration()
     }
 
-    /// The pending proposals (asked, not yet told) as a :class:`Batch`, or ``None``.
+    /// The pending proposals (asked, not yet told), oldest first, as a :class:`Batch`, or
+    /// ``None``: after a load, the trials to execute (or re-execute) and tell.
     #[getter]
     fn pending(&self, py: Python<'_>) -> PyResult<Option<Batch>> {
         let pending = self.inner.pending();
@@ -913,6 +1079,7 @@ fn _gfi(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<RigidThrower>()?;
     m.add("MAX_TASK_DIM", MAX_TASK_DIM)?;
     m.add("MAX_ACTION_DIM", MAX_ACTION_DIM)?;
+    m.add("MAX_PENDING", MAX_PENDING)?;
     m.add("METHODS", config::METHODS.to_vec())?;
     m.add("FORMAT_VERSION", gfi_core::FORMAT_VERSION)?;
     Ok(())

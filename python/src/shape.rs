@@ -23,6 +23,8 @@ use gfi_core::{
 pub(crate) const MAX_TASK_DIM: usize = 3;
 /// The largest action dimension the package learns.
 pub(crate) const MAX_ACTION_DIM: usize = 64;
+/// The most proposals the core holds pending at once.
+pub(crate) const MAX_PENDING: usize = gfi_core::limits::MAX_PENDING;
 
 /// A proposal with its vectors as `Vec`s.
 #[derive(Debug, Clone, PartialEq)]
@@ -35,6 +37,8 @@ pub(crate) struct Asked {
     pub(crate) goal: Option<Vec<f64>>,
     /// How it was produced.
     pub(crate) origin: Origin,
+    /// The table entry (index) its local candidates were built around, if any.
+    pub(crate) source: Option<usize>,
 }
 
 impl<const N: usize, const M: usize> From<Proposal<N, M>> for Asked {
@@ -44,6 +48,7 @@ impl<const N: usize, const M: usize> From<Proposal<N, M>> for Asked {
             action: p.action.to_vec(),
             goal: p.goal.map(|g| g.to_vec()),
             origin: p.origin,
+            source: p.source,
         }
     }
 }
@@ -112,13 +117,16 @@ pub(crate) trait Shaped: Send + Sync + 'static {
     fn metadata(&self) -> Option<&str>;
     /// Sets the metadata text.
     fn set_metadata(&mut self, metadata: Option<String>) -> Result<(), GfiError>;
-    /// The pending proposals, oldest first.
+    /// The pending proposals, oldest first (increasing ids).
     fn pending(&self) -> Vec<Asked>;
-    /// `k` proposals without an effort model. The core holds one pending proposal at a time, so
-    /// the caller asks for `k` = 1 only (a second proposal while one is pending is that same
-    /// proposal); with the core's batch API this becomes one call for any `k`.
+    /// How many proposals are pending.
+    fn pending_count(&self) -> usize;
+    /// `k` new proposals beside those pending, without an effort model (the core's
+    /// `propose_batch_blind`: with nothing pending, `k` = 1 is `propose_blind`, to the bit).
+    /// `k` = 0 is `InvalidConfig`, more than `MAX_PENDING` pending in all `TooLarge`; on an
+    /// error nothing changes.
     fn ask(&mut self, k: usize) -> Result<Vec<Asked>, GfiError>;
-    /// Stores the outcome of proposal `id`.
+    /// Stores the outcome of pending proposal `id` (any pending id, in any order).
     fn record(&mut self, id: u64, told: Told<'_>) -> Result<(), GfiError>;
     /// Stores a seed the caller executed.
     fn record_seed(&mut self, action: &[f64], told: Told<'_>) -> Result<(), GfiError>;
@@ -191,12 +199,13 @@ impl<const N: usize, const M: usize> Shaped for Learner<N, M> {
         Learner::set_metadata(self, metadata)
     }
     fn pending(&self) -> Vec<Asked> {
-        Learner::pending(self).into_iter().map(Asked::from).collect()
+        self.pending_proposals().into_iter().map(Asked::from).collect()
+    }
+    fn pending_count(&self) -> usize {
+        Learner::pending_count(self)
     }
     fn ask(&mut self, k: usize) -> Result<Vec<Asked>, GfiError> {
-        // One proposal per call of the core; `k` > 1 is refused by the caller until the core
-        // holds several pending proposals.
-        (0..k).map(|_| self.propose_blind().map(Asked::from)).collect()
+        Ok(self.propose_batch_blind(k)?.into_iter().map(Asked::from).collect())
     }
     fn record(&mut self, id: u64, told: Told<'_>) -> Result<(), GfiError> {
         Learner::record(self, id, outcome::<N>(told)?).map(drop)

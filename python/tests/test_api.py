@@ -33,14 +33,18 @@ def test_ask_tell_on_the_thrower(thrower, learner):
     assert learner.iterations == 34
 
 
-def test_a_batch_is_read_only_and_asking_again_returns_the_pending_proposal(learner):
+def test_a_batch_is_read_only_and_asking_again_adds_a_proposal(learner):
     batch = learner.ask()
     with pytest.raises(ValueError):
         batch.actions[0, 0] = 0.0
+    with pytest.raises(ValueError):
+        batch.sources[0] = 0
     again = learner.ask()
-    assert again.ids[0] == batch.ids[0]
-    assert np.array_equal(again.actions, batch.actions)
-    assert learner.pending is not None and learner.pending.ids[0] == batch.ids[0]
+    assert again.ids[0] == batch.ids[0] + 1
+    assert not np.array_equal(again.actions, batch.actions)
+    assert learner.pending is not None and learner.pending.ids.tolist() == [4, 5]
+    assert np.array_equal(learner.pending.actions[0], batch.actions[0])
+    learner.tell_failure(again.ids, "the camera lost the ball")
     learner.tell_failure(batch.ids, "the camera lost the ball")
     assert learner.pending is None
     table = learner.table()

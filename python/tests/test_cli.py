@@ -62,6 +62,20 @@ def test_a_python_state_is_read_by_gfi_evaluate_and_inspect(tmp_path, gfi_bin, t
     assert_table_is(learner, entries)
 
 
+def test_a_python_state_with_several_pending_is_read_by_the_tool(tmp_path, gfi_bin, thrower):
+    learner = seeded(seed=5)
+    learner.learn(callable_thrower(thrower), 20, workers=4)
+    batch = learner.ask(4)
+    learner.tell(batch.ids[2], *thrower(batch.actions[2]))  # out of order: 24, 25, 27 pending
+    path = tmp_path / "learner.gfi"
+    learner.save(path)
+    ev = evaluate(gfi_bin, path)
+    assert (ev["iterations"], ev["pending"]) == (24, 24)  # the tool names the oldest
+    assert ev["performance"] == learner.performance()
+    _, entries = inspect(gfi_bin, path)
+    assert_table_is(learner, entries)
+
+
 def callable_thrower(thrower):
     """The thrower as a plain Python callable (no effort model for the learner)."""
     return lambda action: thrower(action)

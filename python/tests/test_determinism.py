@@ -50,7 +50,7 @@ def test_a_save_and_load_between_any_two_trials_changes_nothing(tmp_path, throwe
         if i % 5 == 2:  # saved with the proposal pending
             resumed.save(path)
             resumed = gfi.Learner.load(path)
-            assert np.array_equal(resumed.ask().actions, batch.actions)
+            assert np.array_equal(resumed.pending.actions, batch.actions)
         result, effort = thrower(batch.actions[0])
         resumed.tell(batch.ids, [result], [effort])
         if i % 5 == 4:

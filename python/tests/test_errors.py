@@ -72,8 +72,11 @@ def test_ask(learner):
         learner.ask(0)
     with unchanged(learner, gfi.ConfigError, "k = -3"):
         learner.ask(-3)
-    with unchanged(learner, gfi.ProposalError, "ask(k=4)", "batch learner"):
-        learner.ask(4)
+    with unchanged(learner, gfi.ConfigError, "pending proposals of 4097 is too large",
+                   "at most 4096"):
+        learner.ask(gfi.MAX_PENDING + 1)
+    with unchanged(learner, gfi.ConfigError, "of 9223372036854775808 is too large"):
+        learner.ask(2 ** 63)
     empty = gfi.Learner(bounds=([0.0], [1.0]), region=([0.0], [1.0]))
     with unchanged(empty, gfi.EmptyTableError, "no successful entry", "seed()"):
         empty.ask()
@@ -213,8 +216,10 @@ def test_learn_arguments(learner, thrower):
         learner.learn(thrower, -1)
     with unchanged(learner, gfi.ConfigError, "workers = 0"):
         learner.learn(thrower, 1, workers=0)
-    with unchanged(learner, gfi.ProposalError, "learn(workers=4)", "batch learner"):
-        learner.learn(thrower, 10, workers=4)
+    with unchanged(learner, gfi.ConfigError, "workers = 4097", "at most 4096"):
+        learner.learn(thrower, 10, workers=4097)
+    with unchanged(learner, gfi.ConfigError, "workers = 4097", "at most 4096"):
+        learner.learn(lambda a: thrower(a), 10, workers=4097)
     with unchanged(learner, gfi.ConfigError, "is not callable"):
         learner.learn(42, 1)
     two = gfi.plants.RigidThrower(2)
