@@ -352,6 +352,18 @@ pub fn resume(opts: &ResumeOptions) -> Result<Summary, ExperimentError> {
             hint: "; resume a state of gfi plant with gfi plant (the same --out)".into(),
         });
     }
+    // A state gfi's metadata describes but that names no rigid task (started from Python, or
+    // by another tool) was learned on some other plant: never resume it on a rigid thrower.
+    if let Some(i) = info.as_ref().filter(|i| i.task.is_none() && i.command != "unknown") {
+        return Err(ExperimentError::StateMismatch {
+            what: "the plant",
+            stored: format!("no rigid task (the state was started by `{}`)", i.command),
+            given: "a rigid thrower".into(),
+            hint: "; gfi resume goes on only with the rigid task a state of gfi run names \
+                   (go on where the state was started, e.g. in Python)"
+                .into(),
+        });
+    }
     let shape = (view.task_dim(), view.action_dim());
     if !SHAPES.contains(&shape) {
         return Err(ExperimentError::UnsupportedShape { task_dim: shape.0, action_dim: shape.1 });

@@ -368,6 +368,32 @@ fn a_state_of_an_unknown_shape_is_reported_as_such() {
 }
 
 #[test]
+fn a_state_started_elsewhere_is_not_resumed_on_a_rigid_thrower() {
+    use gfi_core::{ActionBounds, Learner, LearnerConfig, Method, Region, RfiConfig};
+    let d = tmp("elsewhere");
+    std::fs::create_dir_all(&d).unwrap();
+    let b = ActionBounds::uniform(12, -1.0, 1.0).unwrap();
+    let cfg = LearnerConfig::new(
+        Method::Rfi(RfiConfig { sampling: b.clone() }),
+        Region::new(vec![0.0], vec![1.0]),
+        1,
+    );
+    let mut l = Learner::<1, 12>::new(cfg, b).unwrap();
+    // What the Python package writes: gfi's metadata with no rigid task.
+    l.set_metadata(Some(r#"{"command":"python","learner":"rfi","task":null,"hello":null}"#.into()))
+        .unwrap();
+    let path = d.join("py.gfi");
+    std::fs::write(&path, l.to_bytes().unwrap()).unwrap();
+    let before = std::fs::read(&path).unwrap();
+    let out = gfi().args(["resume", "--trials", "10", "--state"]).arg(&path).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no rigid task") && err.contains("python"), "{err}");
+    assert_eq!(std::fs::read(&path).unwrap(), before, "the state is untouched");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
 fn quick_with_a_config_file_takes_the_files_settings_at_the_quick_counts() {
     let d = tmp("quick-config");
     std::fs::create_dir_all(&d).unwrap();
