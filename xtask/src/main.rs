@@ -27,6 +27,13 @@ tasks:
                      against the known optimum); builds gfi-experiments in release and runs it;
                      writes DIR/results.json, report.md, the figures and the worst seeds'
                      learners (default target/tails, or target/tails-quick)
+  flex-convergence [--quick] [--out DIR] [--force]
+                     convergence in N of the flexible thrower: the PUMA run's commands (teachers,
+                     best monotone throw, ceiling, learned throws) at N = 3 to 64 for variants P, C
+                     and C2k, the tolerance check, frequencies, time per throw and the converged
+                     preset's rule; builds gfi-experiments in release and runs it; writes
+                     DIR/results.json, report.md and the figures (default target/flex-convergence,
+                     or target/flex-convergence-quick)
   regress [--only S] the quick variants (Table 2, sim-to-real, PUMA) against fixtures/*_quick.json
                      (S: table2, sim2real or puma, to check one)
   bless [--only S]   rewrites those fixtures from quick runs (the only writer)
@@ -61,6 +68,7 @@ fn main() -> ExitCode {
         Some("reproduce-table2") => experiment("table2", rest),
         Some("reproduce-puma") => experiment("puma", rest),
         Some("tails") => experiment("tails", rest),
+        Some("flex-convergence") => experiment("flex-convergence", rest),
         Some("regress") => match regress::only(rest) {
             Ok(only) => regress::regress(only.as_deref()),
             Err(e) => usage(&e),

@@ -21,6 +21,7 @@
 //! - [`process`]: the plants' processes: groups of their own, ended with gfi.
 //! - [`state`]: what any tool reads from any state (the stored hello, inspect, evaluate).
 
+pub mod convergence;
 mod error;
 pub mod family;
 pub mod lock;

@@ -17,8 +17,8 @@ use clap::{Parser, Subcommand};
 use gfi_experiments::single::{self, LearnerKind, RunOptions, Task};
 use gfi_experiments::table2::{self, Table2Config};
 use gfi_experiments::{
-    ExperimentError, lock, persist, process, protocol, puma, report, runner, serve, sim2real,
-    state, tails,
+    ExperimentError, convergence, lock, persist, process, protocol, puma, report, runner, serve,
+    sim2real, state, tails,
 };
 
 /// Exit status for a closed standard output.
@@ -193,6 +193,30 @@ enum Command {
         /// Print the configuration the other flags give, as JSON, and exit without running.
         #[arg(long)]
         print_config: bool,
+        /// Replace the results of an earlier run in --out (a directory gfi wrote; nothing else
+        /// is ever replaced).
+        #[arg(long)]
+        force: bool,
+    },
+    /// Convergence in N of the flexible thrower: the commands of one PUMA run on the crude model
+    /// (teachers, best monotone throw, ceiling, the learned throws) thrown at N = 3 … 64 for
+    /// the three variants, the tolerance checked at 10× tighter, the frequencies, the time per
+    /// throw, and the converged preset the rule picks; writes results.json, report.md and the
+    /// figures into the output directory and prints the report.
+    FlexConvergence {
+        /// The quick variant (the quick PUMA run's commands).
+        #[arg(long)]
+        quick: bool,
+        /// Output directory (created; checked writable before the run starts).
+        #[arg(long, default_value = "target/flex-convergence")]
+        out: PathBuf,
+        /// Revision recorded in the report.
+        #[arg(long, default_value = "unknown")]
+        revision: String,
+        /// Worker threads; 0 or absent: one per core. Results (but the times) do not depend
+        /// on it.
+        #[arg(long, value_parser = count, allow_negative_numbers = true)]
+        threads: Option<usize>,
         /// Replace the results of an earlier run in --out (a directory gfi wrote; nothing else
         /// is ever replaced).
         #[arg(long)]
@@ -726,6 +750,27 @@ fn run(command: Command) -> Result<(), Stop> {
             print_config,
             force,
         }),
+        Command::FlexConvergence { quick, out, revision, threads, force } => {
+            let cfg = if quick {
+                convergence::ConvergenceConfig::quick()
+            } else {
+                convergence::ConvergenceConfig::full()
+            };
+            // Settings first, then the directory, then the run.
+            cfg.validate()?;
+            let _lock = prepare_out(&out, force, "gfi flex-convergence")?;
+            let jobs = convergence::job_count(&cfg, convergence::command_count(&cfg));
+            let (c, wall) = timed(threads, jobs, "jobs", |progress| {
+                convergence::run_with_progress(&cfg, progress)
+            })?;
+            convergence::write_outputs(&c, &out, &revision, wall)?;
+            say(&convergence::markdown(&c, &revision, wall))?;
+            note(&format!(
+                "wrote {d}/results.json, {d}/report.md and the figures in {wall:.1} s",
+                d = out.display()
+            ));
+            Ok(())
+        }
         Command::Run { task, learner, trials, seed, out, checkpoint_every, force } => {
             let opts = RunOptions {
                 task,
