@@ -163,12 +163,7 @@ impl StickParams {
     /// (0-based; j = 0 is the clamp spring): κ̄h/κ₁ for j = 0 (κ₁ the variant's clamp factor),
     /// κ̄h otherwise.
     pub fn rest_angle(&self, j: usize) -> f64 {
-        let h = self.length / self.segments as f64;
-        if j == 0 {
-            self.rest_curvature * h / self.variant.clamp_factor()
-        } else {
-            self.rest_curvature * h
-        }
+        rest_angle(self.rest_curvature, self.length, self.segments, self.variant, j)
     }
 
     /// Checks every parameter: L, EI, μ finite and > 0, N ≥ the variant's minimum, the
@@ -350,6 +345,19 @@ pub(crate) fn non_negative(name: &'static str, value: f64) -> Result<(), FlexErr
     } else {
         Err(FlexError::InvalidParameter { name, value, reason: "must be finite and >= 0" })
     }
+}
+
+/// The rest angle θ̄ⱼ of a stick of rest curvature κ̄ (see [`StickParams::rest_angle`]): κ̄h/κ₁ at
+/// the clamp (j = 0, κ₁ the variant's clamp factor), κ̄h at the joints.
+pub(crate) fn rest_angle(
+    curvature: f64,
+    length: f64,
+    segments: usize,
+    variant: Variant,
+    j: usize,
+) -> f64 {
+    let h = length / segments as f64;
+    if j == 0 { curvature * h / variant.clamp_factor() } else { curvature * h }
 }
 
 pub(crate) fn finite(name: &'static str, value: f64) -> Result<(), FlexError> {

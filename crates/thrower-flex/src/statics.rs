@@ -117,12 +117,7 @@ impl SagProblem {
     /// The rest angle θ̄ⱼ of the spring on segment j's proximal side (as
     /// [`crate::StickParams::rest_angle`]).
     fn rest(&self, j: usize) -> f64 {
-        let h = self.length / self.segments as f64;
-        if j == 0 {
-            self.rest_curvature * h / self.variant.clamp_factor()
-        } else {
-            self.rest_curvature * h
-        }
+        crate::params::rest_angle(self.rest_curvature, self.length, self.segments, self.variant, j)
     }
 
     /// Checks the parameters.
