@@ -15,6 +15,8 @@
 //!   worker pool, the output directory).
 //! - [`sim2real`]: the paper's §4.3, learning on a "real" plant in another process with
 //!   mental practice on a calibrated crude model, against learning on it alone.
+//! - [`stats`]: what the experiments share: the statistics cell over runs and the learned
+//!   range of the operation-mode test.
 //! - [`protocol`]: plants in other processes, speaking JSON lines (`docs/plant-protocol.md`).
 //! - [`persist`]: crash-safe files for learner checkpoints, and the rules for replacing them.
 //! - [`lock`]: one owner per run directory (an OS lock).
@@ -39,6 +41,7 @@ pub mod serve;
 pub mod sim2real;
 pub mod single;
 pub mod state;
+pub mod stats;
 pub mod table2;
 pub mod tails;
 

@@ -30,7 +30,8 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::error::ExperimentError;
 use crate::persist::write_atomic;
-use crate::table2::{Cell, Learners, Row, Run, Table2};
+use crate::stats::Cell;
+use crate::table2::{Learners, Row, Run, Table2};
 
 const FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 /// The font family every text is drawn in (the embedded font, registered under this name).

@@ -31,7 +31,7 @@ use thrower_flex::{ACTION_DIM, AnyFlexThrower, Dissipation, FlexConfig, STEPS, S
 
 use crate::error::ExperimentError;
 use crate::runner::par_map;
-use crate::table2::Cell;
+use crate::stats::{Cell, RangeScan, learned_range};
 
 pub use both::{
     Both, BothConfig, BothTiming, ClassTransfer, LearnerTransfer, LongTransfer, Rethrown,
@@ -744,46 +744,6 @@ pub fn teachers<T: thrower_flex::FlexModel>(
         });
     }
     Ok(out)
-}
-
-/// The learned range of the paper's operation-mode test.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct RangeScan {
-    /// The largest goal d such that every goal of the grid from the start to d was hit;
-    /// `None` when the first goal was missed.
-    pub end: Option<f64>,
-    /// Goals hit before the first miss.
-    pub goals: usize,
-    /// Mean effort of the operation-mode throws over those goals.
-    pub mean_effort: Option<f64>,
-}
-
-/// The learned range: goals `start`, `start` + `step`, … are tried in order with `lands`
-/// (the operation-mode action for the goal, executed: its landing and effort, or `None` when
-/// it failed) until one misses by more than `accuracy`, or `max_goals` were hit.
-pub fn learned_range(
-    start: f64,
-    step: f64,
-    accuracy: f64,
-    max_goals: usize,
-    mut lands: impl FnMut(f64) -> Option<(f64, f64)>,
-) -> RangeScan {
-    let (mut goals, mut effort) = (0usize, 0.0);
-    while goals < max_goals {
-        let goal = start + goals as f64 * step;
-        match lands(goal) {
-            Some((d, e)) if (d - goal).abs() <= accuracy => {
-                goals += 1;
-                effort += e;
-            }
-            _ => break,
-        }
-    }
-    RangeScan {
-        end: (goals > 0).then(|| start + (goals - 1) as f64 * step),
-        goals,
-        mean_effort: (goals > 0).then(|| effort / goals as f64),
-    }
 }
 
 /// The operation-mode answer for `goal` executed on the model: the bracketing lookup

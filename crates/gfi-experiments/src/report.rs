@@ -7,7 +7,8 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use crate::error::ExperimentError;
-use crate::table2::{Cell, PAPER, Row, Scoring, Table2};
+use crate::stats::Cell;
+use crate::table2::{PAPER, Row, Scoring, Table2};
 
 fn cell(c: &Cell) -> String {
     format!("{:.1} ({:.1}–{:.1})", c.mean, c.q25, c.q75)

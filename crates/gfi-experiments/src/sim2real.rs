@@ -38,7 +38,7 @@ use thrower_flex::{ACTION_DIM, Dissipation, FlexConfig, FlexThrower};
 
 use crate::error::ExperimentError;
 use crate::protocol::{ProtocolPlant, drive_with, seed_with};
-use crate::table2::Cell;
+use crate::stats::{Cell, learned_range};
 
 /// The crude model's segments (the paper's N = 3).
 pub const CRUDE_SEGMENTS: usize = 3;
@@ -516,7 +516,7 @@ pub fn calibrate(
     })
 }
 
-/// The learned range of `learner`'s table ([`crate::puma::learned_range`], the flexible PUMA
+/// The learned range of `learner`'s table ([`crate::stats::learned_range`], the flexible PUMA
 /// experiment's measure): the largest distance d (mm) such that every goal from `start` to d
 /// on a 10 mm grid is hit within 10 mm by the bracketing lookup, executed on `truth` (the
 /// paper's robot "consistently hits a 2 cm screw placed upright anywhere within its learned
@@ -531,7 +531,7 @@ pub fn table_range<P: Plant<1, ACTION_DIM>>(
     let penalty = learner.config().penalty;
     let span = (learner.table().extent(0) + 10.0 - start).max(0.0);
     let max_goals = (span / 10.0).floor() as usize + 1;
-    let scan = crate::puma::learned_range(start, 10.0, 10.0, max_goals, |d| {
+    let scan = learned_range(start, 10.0, 10.0, max_goals, |d| {
         let b = query::bracketed_action(learner.table(), &[d], &penalty, 32, &bounds).ok()?;
         truth.execute(&b.action).ok().map(|o| (o.result[0], o.effort))
     });

@@ -18,6 +18,7 @@ use thrower_rigid::optimum::{OptimumConfig, optimum_curve};
 use thrower_rigid::{RigidConfig, STEPS, Thrower1d, Thrower2d};
 
 use crate::error::ExperimentError;
+use crate::stats::Cell;
 
 /// The paper's Table 2, for the report's side-by-side columns.
 pub const PAPER: [PaperRow; 4] = [
@@ -298,37 +299,6 @@ impl<const N: usize, const M: usize, P: Plant<N, M>> Plant<N, M> for Masked<P> {
     }
     fn effort_gradient(&self, a: &[f64; M]) -> Option<[f64; M]> {
         (self.effort == PlantEffort::Gradient).then(|| self.inner.effort_gradient(a)).flatten()
-    }
-}
-
-/// Mean and spread of one cell over its runs.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Cell {
-    /// Mean.
-    pub mean: f64,
-    /// Lower quartile.
-    pub q25: f64,
-    /// Median.
-    pub median: f64,
-    /// Upper quartile.
-    pub q75: f64,
-}
-
-impl Cell {
-    /// Summary of `values` (quartiles by linear interpolation).
-    pub fn of(values: &[f64]) -> Self {
-        let mut v = values.to_vec();
-        v.sort_by(f64::total_cmp);
-        let q = |p: f64| {
-            if v.is_empty() {
-                return f64::NAN;
-            }
-            let x = p * (v.len() - 1) as f64;
-            let (i, f) = (x.floor() as usize, x - x.floor());
-            if i + 1 < v.len() { v[i] * (1.0 - f) + v[i + 1] * f } else { v[i] }
-        };
-        let mean = if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 };
-        Self { mean, q25: q(0.25), median: q(0.5), q75: q(0.75) }
     }
 }
 

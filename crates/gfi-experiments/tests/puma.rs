@@ -7,8 +7,9 @@
 #![allow(clippy::float_cmp)]
 
 use gfi_experiments::puma::{
-    PumaConfig, PumaLearner, Strategy, Thrower, classify, learned_range, ramp, run, teachers,
+    PumaConfig, PumaLearner, Strategy, Thrower, classify, ramp, run, teachers,
 };
+use gfi_experiments::stats::learned_range;
 use thrower_flex::{ACTION_DIM, FlexConfig};
 
 /// Everything small: 1 run of 6 iterations per learner, tiny searches, one damping value.

@@ -22,11 +22,11 @@ use gfi_core::{Learner, Plant};
 
 use super::{
     ACTION_DIM, Command, LearnedTable, LearnerRun, Puma, PumaConfig, PumaLearner, PumaModel,
-    RangeScan, Strategy, Thrower, hit_share, job_count, run_keeping_tables, scan_table,
+    Strategy, Thrower, hit_share, job_count, run_keeping_tables, scan_table,
 };
 use crate::error::ExperimentError;
 use crate::runner::par_map;
-use crate::table2::Cell;
+use crate::stats::{Cell, RangeScan};
 
 /// Both runs (`gfi puma --model both --print-config` prints it).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

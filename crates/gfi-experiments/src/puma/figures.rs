@@ -350,9 +350,9 @@ mod tests {
     use crate::puma::Strategy;
     use crate::puma::{
         Beyond, LearnerResult, LearnerRun, Longest, MaxThrow, Natural, PumaConfig, PumaLearner,
-        RangeScan, Reference, StudyPoint, Summary, Teacher, Throw, Timing,
+        Reference, StudyPoint, Summary, Teacher, Throw, Timing,
     };
-    use crate::table2::Cell;
+    use crate::stats::{Cell, RangeScan};
 
     /// A cell of spread ±10 % about `m`.
     fn cell(m: f64) -> Cell {

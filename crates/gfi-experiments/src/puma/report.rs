@@ -9,7 +9,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use crate::table2::Cell;
+use crate::stats::Cell;
 
 use serde::Serialize;
 
