@@ -19,7 +19,11 @@
 //! that land at 143, 153 and 164 cm on it, found by bisection on the ramp amplitude — the
 //! paper's "three sample actions that resulted in throws ranging from 143 cm to 164 cm".
 //!
-//! usage: `gfi-reality [--seed S] [--noise-mm SIGMA]`
+//! `--clamp-stiffness K --clamp-damping C` bolt the stick to another block (N·m/rad, N·m·s/rad;
+//! the defaults 30 and 0.004 are the stand-in's own): the same world with another attachment,
+//! so that sim-to-real settings are not tuned to one clamp. The teachers are found again on it.
+//!
+//! usage: `gfi-reality [--seed S] [--noise-mm SIGMA] [--clamp-stiffness K] [--clamp-damping C]`
 #![allow(clippy::print_stdout, clippy::print_stderr)]
 
 use std::io::{self, BufRead, Write};
@@ -38,8 +42,12 @@ const SEGMENTS: usize = 6;
 /// Where the teacher throws land (mm): the paper's 143, 153 and 164 cm.
 const TEACHER_TARGETS: [f64; 3] = [1430.0, 1530.0, 1640.0];
 
-/// The stand-in's model (see the module docs for how and why it differs from the crude one).
-fn reality_config() -> FlexConfig {
+/// The stand-in's block: stiffness (N·m/rad) and damping (N·m·s/rad).
+const BLOCK: (f64, f64) = (30.0, 0.004);
+
+/// The stand-in's model (see the module docs for how and why it differs from the crude one),
+/// on a block of `block` = (stiffness, damping).
+fn reality_config(block: (f64, f64)) -> FlexConfig {
     let mut stick = StickParams::steel_strip(0.9, 0.030, 0.00125, SEGMENTS);
     stick.variant = Variant::C2k;
     stick.dissipation = Dissipation::FirstModeRatio { zeta: 0.035 };
@@ -49,7 +57,7 @@ fn reality_config() -> FlexConfig {
     // ramps at 0.40–0.78 of the limit; 61 cm on random forward commands), the paper's
     // uncalibrated error on its five calibration throws. A softer block (6 N·m/rad) made it
     // 45 cm, no block 25 cm: the free first segment alone differs from the paper's imposed one.
-    stick.clamp = Clamp::Block { stiffness: 30.0, damping: 0.004 };
+    stick.clamp = Clamp::Block { stiffness: block.0, damping: block.1 };
     FlexConfig {
         stick,
         ball_mass: 0.0585,
@@ -110,8 +118,8 @@ fn answer(
     })
 }
 
-fn run(seed: u64, noise_mm: f64) -> Result<(), String> {
-    let mut t = FlexThrower::<SEGMENTS>::new(reality_config()).map_err(|e| e.to_string())?;
+fn run(seed: u64, noise_mm: f64, block: (f64, f64)) -> Result<(), String> {
+    let mut t = FlexThrower::<SEGMENTS>::new(reality_config(block)).map_err(|e| e.to_string())?;
     let seeds: Vec<Vec<f64>> = TEACHER_TARGETS
         .iter()
         .map(|&target| teacher(&mut t, target).map(|a| a.to_vec()))
@@ -136,7 +144,14 @@ fn run(seed: u64, noise_mm: f64) -> Result<(), String> {
             "horizon_s": t.config().horizon,
             "step_s": t.config().step_time,
         },
-        "name": format!("reality stand-in (N = {SEGMENTS}, C2k, rubber block, plastic recapture, camera σ = {noise_mm} mm)"),
+        "name": if block == BLOCK {
+            format!("reality stand-in (N = {SEGMENTS}, C2k, rubber block, plastic recapture, camera σ = {noise_mm} mm)")
+        } else {
+            format!(
+                "reality stand-in (N = {SEGMENTS}, C2k, block {} N·m/rad, {} N·m·s/rad, plastic recapture, camera σ = {noise_mm} mm)",
+                block.0, block.1
+            )
+        },
     });
     let stdout = io::stdout();
     let mut out = stdout.lock();
@@ -166,7 +181,7 @@ fn run(seed: u64, noise_mm: f64) -> Result<(), String> {
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let (mut seed, mut noise) = (1u64, 3.0f64);
+    let (mut seed, mut noise, mut block) = (1u64, 3.0f64, BLOCK);
     let mut it = args.iter();
     while let Some(a) = it.next() {
         let value = it.next();
@@ -178,14 +193,28 @@ fn main() -> ExitCode {
                 .filter(|x| x.is_finite() && *x >= 0.0)
                 .map(|x| noise = x)
                 .is_some(),
+            ("--clamp-stiffness", Some(v)) => v
+                .parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite() && *x > 0.0)
+                .map(|x| block.0 = x)
+                .is_some(),
+            ("--clamp-damping", Some(v)) => v
+                .parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite() && *x >= 0.0)
+                .map(|x| block.1 = x)
+                .is_some(),
             _ => false,
         };
         if !ok {
-            eprintln!("usage: gfi-reality [--seed S] [--noise-mm SIGMA]");
+            eprintln!(
+                "usage: gfi-reality [--seed S] [--noise-mm SIGMA] [--clamp-stiffness K] [--clamp-damping C]"
+            );
             return ExitCode::from(2);
         }
     }
-    match run(seed, noise) {
+    match run(seed, noise, block) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("gfi-reality: {e}");

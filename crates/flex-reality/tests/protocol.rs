@@ -110,3 +110,36 @@ fn a_command_outside_the_limits_is_the_plants_own_failure() {
     assert!(r["error"].as_str().unwrap().contains("12 numbers"), "{r}");
     s.finish();
 }
+
+#[test]
+fn another_block_is_another_world_with_its_own_teachers() {
+    // The same command lands elsewhere on a softer, more damped block, and the teachers are
+    // found again on it: they land at the paper's 143, 153 and 164 cm there too.
+    let (mut own, own_hello) = Session::start(&["--noise-mm", "0"]);
+    let (mut soft, soft_hello) =
+        Session::start(&["--noise-mm", "0", "--clamp-stiffness", "12", "--clamp-damping", "0.012"]);
+    assert!(soft_hello["name"].as_str().unwrap().contains("block 12 N·m/rad, 0.012 N·m·s/rad"));
+    assert_ne!(own_hello["seeds"], soft_hello["seeds"]);
+    let seed = |h: &Value, k: usize| -> Vec<f64> {
+        h["seeds"][k].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
+    };
+    for (k, want) in [1430.0, 1530.0, 1640.0].into_iter().enumerate() {
+        let got = landing(&soft.trial(k as u64 + 1, &seed(&soft_hello, k)));
+        assert!((got - want).abs() < 1.0, "teacher {k} lands at {got} mm on the soft block");
+    }
+    let a = seed(&own_hello, 2);
+    let (on_own, on_soft) = (landing(&own.trial(9, &a)), landing(&soft.trial(9, &a)));
+    assert!((on_own - 1640.0).abs() < 1.0);
+    assert!((on_own - on_soft).abs() > 5.0, "{on_own} vs {on_soft}: the block changes nothing");
+    own.finish();
+    soft.finish();
+}
+
+#[test]
+fn a_block_that_cannot_be_is_refused() {
+    for bad in [["--clamp-stiffness", "0"], ["--clamp-stiffness", "nan"], ["--clamp-damping", "-1"]]
+    {
+        let out = Command::new(env!("CARGO_BIN_EXE_gfi-reality")).args(bad).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{bad:?}");
+    }
+}
