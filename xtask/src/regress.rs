@@ -94,35 +94,29 @@ fn sim2real_summary() -> Option<Value> {
     if !run_gfi(&args, &out) {
         return None;
     }
-    let results = read_json(&out.join("results.json"))?;
-    // Everything but wall times: the evaluations of both arms and each round's calibration
-    // and prediction errors.
-    let runs: Vec<Value> = results["runs"]
-        .as_array()?
-        .iter()
-        .map(|r| {
-            let rounds: Vec<Value> = r["rounds"]
-                .as_array()
-                .map(|rs| {
-                    rs.iter()
-                        .map(|x| {
-                            let c = &x["calibration"];
-                            json!({
-                                "scales": c["scales"],
-                                "error_before_cm": c["error_before_cm"],
-                                "error_after_cm": c["error_after_cm"],
-                                "held_out_after_cm": c["held_out_after_cm"],
-                                "prediction_error_cm": x["prediction_error_cm"],
-                                "executed": x["executed"],
-                            })
-                        })
-                        .collect()
-                })
-                .unwrap_or_default();
-            json!({ "alone": r["alone"], "practice": r["practice"], "rounds": rounds })
-        })
-        .collect();
-    Some(json!({ "config": results["config"], "reality": results["reality"], "runs": runs }))
+    let mut results = read_json(&out.join("results.json"))?;
+    // Everything but wall times: every reality's runs (both arms' evaluations, every round's
+    // calibrations, residual models and executed throws) and the verdict.
+    strip_key(&mut results, "sim_seconds");
+    Some(results)
+}
+
+/// Removes every field `key` from `v`, at any depth.
+fn strip_key(v: &mut Value, key: &str) {
+    match v {
+        Value::Object(m) => {
+            m.remove(key);
+            for x in m.values_mut() {
+                strip_key(x, key);
+            }
+        }
+        Value::Array(a) => {
+            for x in a {
+                strip_key(x, key);
+            }
+        }
+        _ => {}
+    }
 }
 
 fn puma_summary() -> Option<Value> {

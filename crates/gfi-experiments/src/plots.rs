@@ -1378,25 +1378,59 @@ pub(crate) mod tests {
             evaluations: 30,
             termination: "converged".into(),
         };
+        let executed = |p: crate::sim2real::Purpose| crate::sim2real::Executed {
+            predicted_mm: 2800.0,
+            model_mm: 2900.0,
+            sigma_mm: Some(30.0),
+            real_mm: Some(2790.0),
+            purpose: p,
+            distance: 0.2,
+        };
         let round = Round {
-            calibration,
-            executed: vec![(2800.0, Some(2790.0), true, 0.2)],
+            calibration: Some(calibration),
+            structural: None,
+            residual: None,
+            residual_fallback: None,
+            table_error_model_cm: 20.0,
+            table_error_corrected_cm: 5.0,
+            executed: vec![
+                executed(crate::sim2real::Purpose::Range),
+                executed(crate::sim2real::Purpose::Explore),
+            ],
             prediction_error_cm: 1.0,
             prediction_bias_cm: -1.0,
             prediction_error_near_cm: 0.5,
             prediction_error_far_cm: 2.0,
             sim_seconds: 0.0,
         };
-        let runs = (0..20)
+        let arm = |recipe, f| crate::sim2real::Arm {
+            recipe,
+            evaluations: evals(f),
+            rounds: vec![round.clone(); 4],
+        };
+        let runs: Vec<crate::sim2real::Run> = (0..20)
             .map(|run| crate::sim2real::Run {
                 run,
                 medium_band: [1500.0, 2000.0],
                 alone: evals(1.0),
-                practice: evals(1.1),
-                rounds: vec![round.clone(); 3],
+                arms: vec![
+                    arm(crate::sim2real::Recipe::Paper, 1.05),
+                    arm(crate::sim2real::Recipe::Ours, 1.1),
+                ],
             })
             .collect();
-        SimToReal { config: SimToRealConfig::quick(), reality: "gfi-reality".into(), runs }
+        let realities = (0..3)
+            .map(|q| crate::sim2real::RealityRuns {
+                reality: format!("reality stand-in number {q} with a long name (N = 6, C2k)"),
+                command: "gfi-reality".into(),
+                runs: runs.clone(),
+            })
+            .collect();
+        SimToReal {
+            config: SimToRealConfig::quick(),
+            realities,
+            verdict: std::collections::BTreeMap::new(),
+        }
     }
 
     #[test]
@@ -1420,7 +1454,7 @@ pub(crate) mod tests {
     #[test]
     fn every_sim_to_real_figure_keeps_its_legend_whole_inside_the_canvas() {
         let charts = crate::sim2real::charts(&synthetic_sim2real());
-        assert_eq!(charts.len(), 3);
+        assert_eq!(charts.len(), 9);
         for (stem, chart) in &charts {
             assert_whole(stem, chart);
         }

@@ -25,6 +25,10 @@
 //!    mean best-entry effort over the medium distances (the middle third of the range learned
 //!    after `real_trials`).
 
+pub mod residual;
+pub mod structural;
+
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -82,11 +86,78 @@ pub struct SimToRealConfig {
     /// The crude model's simulated time (s): the defaults of thrower-flex (N = 3, variant P,
     /// the paper's model) but for a 3 s horizon, since slow throws land after the paper's 2 s.
     pub crude_horizon_s: f64,
+    /// The practice arms, each against reality alone: the paper's recipe, ours, or both.
+    pub recipes: Vec<Recipe>,
+    /// Our recipe's settings.
+    pub ours: OursConfig,
+}
+
+/// How mental practice is done.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+pub enum Recipe {
+    /// The paper's: the crude model's gravity, ball-mass and time scales fitted on a few real
+    /// throws; practice on it; the `executed` simulated throws of largest predicted gain.
+    Paper,
+    /// Ours: the structural parameters fitted on informative throws
+    /// ([`structural::calibrate_structure`]), a residual model of the model's error on every
+    /// real throw ([`residual::ResidualModel`]), practice on the corrected model, and the
+    /// throws executed chosen by the corrected prediction and its uncertainty.
+    Ours,
+}
+
+impl Recipe {
+    /// Its name in reports and in `results.json`'s verdict.
+    pub fn name(self) -> &'static str {
+        match self {
+            Recipe::Paper => "paper",
+            Recipe::Ours => "ours",
+        }
+    }
+}
+
+/// Our recipe's settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OursConfig {
+    /// The model calibrated and practised on.
+    pub model: structural::ModelKind,
+    /// The model's simulated time (s).
+    pub horizon_s: f64,
+    /// Real throws the structure is fitted on (the most informative of the table's).
+    pub calibration_throws: usize,
+    /// The structural fit's settings.
+    pub fit: structural::FitConfig,
+    /// A simulated throw is trusted when its corrected prediction's standard deviation is at
+    /// most this (cm).
+    pub trust_cm: f64,
+    /// Spacing of the range targets beyond the real table's longest throw (mm): the range is
+    /// extended contiguously, as the learned range counts it, not by the longest prediction.
+    pub range_step_mm: f64,
+    /// Share of the executed throws spent on exploration: the longest untrusted predictions,
+    /// counted in the budget, so that the residual model learns where practice wants to go.
+    pub explore_share: f64,
+}
+
+impl OursConfig {
+    /// The defaults: the crude model over 3 s, 16 calibration throws, trust at 10 cm, range
+    /// targets 2 cm apart, a fifth of the executed throws for exploration.
+    pub fn full() -> Self {
+        Self {
+            model: structural::ModelKind::Crude,
+            horizon_s: 3.0,
+            calibration_throws: 16,
+            fit: structural::FitConfig::default(),
+            trust_cm: 10.0,
+            range_step_mm: 20.0,
+            explore_share: 0.2,
+        }
+    }
 }
 
 impl SimToRealConfig {
     /// The paper's numbers: 100 real trials, 5 calibration throws, 2000 simulated trials, 25
-    /// executed, here for 3 rounds and 10 seeds.
+    /// executed, here for 4 rounds (real budgets 100, 125, 150, 175, 200) and 10 seeds, with
+    /// both recipes.
     pub fn full() -> Self {
         Self {
             master_seed: 1994,
@@ -98,7 +169,7 @@ impl SimToRealConfig {
             prior_cm: 5.0,
             sim_trials: 2000,
             executed: 25,
-            rounds: 3,
+            rounds: 4,
             noise_mm: 3.0,
             timeout_s: 60.0,
             gfi: GfiConfig::open_range(),
@@ -109,13 +180,24 @@ impl SimToRealConfig {
                 frontier_share: 0.5,
             },
             crude_horizon_s: 3.0,
+            recipes: vec![Recipe::Paper, Recipe::Ours],
+            ours: OursConfig::full(),
         }
     }
 
-    /// The quick variant for CI: 2 seeds, 40 real trials, 2 rounds of 300 simulated trials and
-    /// 8 executed throws.
+    /// The quick variant for CI: 1 seed per reality, 40 real trials, 2 rounds of 300 simulated
+    /// trials and 8 executed throws, our fit on 10 throws.
     pub fn quick() -> Self {
-        Self { runs: 2, real_trials: 40, sim_trials: 300, executed: 8, rounds: 2, ..Self::full() }
+        let full = Self::full();
+        Self {
+            runs: 1,
+            real_trials: 40,
+            sim_trials: 300,
+            executed: 8,
+            rounds: 2,
+            ours: OursConfig { calibration_throws: 10, ..full.ours },
+            ..full
+        }
     }
 
     /// Checks the settings before anything runs. Each setting is checked against its own range
@@ -185,7 +267,56 @@ impl SimToRealConfig {
                 "must be finite and > 0 (s)".into(),
             );
         }
+        if self.recipes.is_empty() {
+            return bad("recipes", 0.0, "must name at least one recipe (paper, ours)".into());
+        }
+        if self.recipes.windows(2).any(|w| w[0] >= w[1]) {
+            return bad(
+                "recipes",
+                self.recipes.len() as f64,
+                "must be distinct and in the order paper, ours".into(),
+            );
+        }
+        let o = &self.ours;
+        if !(o.horizon_s.is_finite() && o.horizon_s > 0.0) {
+            return bad("ours.horizon_s", o.horizon_s, "must be finite and > 0 (s)".into());
+        }
+        if o.calibration_throws < 4 || o.calibration_throws > 256 {
+            return bad(
+                "ours.calibration_throws",
+                o.calibration_throws as f64,
+                "must be from 4 to 256".into(),
+            );
+        }
+        if !(o.fit.prior_cm.is_finite() && o.fit.prior_cm > 0.0) {
+            return bad(
+                "ours.fit.prior_cm",
+                o.fit.prior_cm,
+                "must be finite and > 0 (the prior keeps what the throws cannot see)".into(),
+            );
+        }
+        if o.fit.patience == 0 || o.fit.patience > 1000 {
+            return bad(
+                "ours.fit.patience",
+                o.fit.patience as f64,
+                "must be from 1 to 1000".into(),
+            );
+        }
+        if !(o.trust_cm.is_finite() && o.trust_cm > 0.0) {
+            return bad("ours.trust_cm", o.trust_cm, "must be finite and > 0 (cm)".into());
+        }
+        if !(o.range_step_mm.is_finite() && o.range_step_mm >= 1.0 && o.range_step_mm <= 1000.0) {
+            return bad("ours.range_step_mm", o.range_step_mm, "must lie in [1, 1000] (mm)".into());
+        }
+        if !(o.explore_share.is_finite() && (0.0..1.0).contains(&o.explore_share)) {
+            return bad(
+                "ours.explore_share",
+                o.explore_share,
+                "must lie in [0, 1): some executed throws must be trusted ones".into(),
+            );
+        }
         self.crude().validate()?;
+        o.model.config(o.horizon_s).validate()?;
         let mut c =
             LearnerConfig::new(Method::Gfi(self.gfi.clone()), Region::new(vec![0.0], vec![1.0]), 0);
         c.goal = self.goal.clone();
@@ -568,14 +699,68 @@ pub struct Evaluation {
     pub medium_effort: f64,
 }
 
+/// Why a simulated throw was executed on reality.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Purpose {
+    /// Predicted beyond the real table's longest throw.
+    Range,
+    /// Predicted to fill a hole of the real table inside its range.
+    Hole,
+    /// Predicted to save effort at a medium distance.
+    Effort,
+    /// An exploration throw: untrusted, executed to learn the model's error where practice
+    /// wants to go (counted in the budget).
+    Explore,
+    /// Filling the round's budget when too few throws qualified.
+    Fill,
+}
+
+/// One simulated throw executed on reality.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Executed {
+    /// The arm's predicted landing (mm): the calibrated model's for the paper's recipe, the
+    /// corrected one (model + residual mean) for ours.
+    pub predicted_mm: f64,
+    /// The calibrated model's own prediction (mm), before any correction.
+    pub model_mm: f64,
+    /// The prediction's standard deviation (mm), where the recipe has one.
+    pub sigma_mm: Option<f64>,
+    /// The real landing (mm), `None` when the real plant failed.
+    pub real_mm: Option<f64>,
+    /// Why it was executed.
+    pub purpose: Purpose,
+    /// Its action distance to the nearest calibration throw (bounds' half-widths).
+    pub distance: f64,
+}
+
+/// The residual model of a round, summarised.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ResidualSummary {
+    /// Points it was fitted to.
+    pub points: usize,
+    /// Its hyperparameters.
+    pub hyper: residual::Hyper,
+}
+
 /// What one round of mental practice did.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Round {
-    /// The calibration.
-    pub calibration: Calibration,
-    /// The executed throws: (model's predicted landing, real landing, chosen for range?, the
-    /// action distance to the nearest calibration throw).
-    pub executed: Vec<(f64, Option<f64>, bool, f64)>,
+    /// The paper's recipe's calibration (its three scales).
+    pub calibration: Option<Calibration>,
+    /// Our recipe's structural calibration.
+    pub structural: Option<structural::StructuralFit>,
+    /// Our recipe's residual model in use after this round's fit.
+    pub residual: Option<ResidualSummary>,
+    /// Why no new residual model was fitted this round, if none was (the previous one stays).
+    pub residual_fallback: Option<residual::ResidualFallback>,
+    /// Mean |real − prediction| over every real throw of the table before the round (cm):
+    /// the calibrated model's alone, and corrected by the residual model in leave-one-out
+    /// (ours only).
+    pub table_error_model_cm: f64,
+    /// With the residual model, leave-one-out (NaN without one).
+    pub table_error_corrected_cm: f64,
+    /// The executed throws.
+    pub executed: Vec<Executed>,
     /// Mean |predicted − real| over the executed throws (cm).
     pub prediction_error_cm: f64,
     /// Mean signed (real − predicted) (cm): negative when reality throws shorter.
@@ -589,7 +774,18 @@ pub struct Round {
     pub sim_seconds: f64,
 }
 
-/// One seed's results.
+/// One practice arm of one seed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Arm {
+    /// Its recipe.
+    pub recipe: Recipe,
+    /// Its evaluations (the first is shared with reality alone).
+    pub evaluations: Vec<Evaluation>,
+    /// Its rounds.
+    pub rounds: Vec<Round>,
+}
+
+/// One seed's results on one reality.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Run {
     /// Run index.
@@ -598,10 +794,52 @@ pub struct Run {
     pub medium_band: [f64; 2],
     /// Reality alone, at every evaluation.
     pub alone: Vec<Evaluation>,
-    /// With mental practice, at every evaluation (the first is shared).
-    pub practice: Vec<Evaluation>,
-    /// The rounds.
-    pub rounds: Vec<Round>,
+    /// The practice arms, in the configuration's order of recipes.
+    pub arms: Vec<Arm>,
+}
+
+/// Every run on one reality.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RealityRuns {
+    /// The reality's name, from its hello.
+    pub reality: String,
+    /// The command that started it.
+    pub command: String,
+    /// Every run.
+    pub runs: Vec<Run>,
+}
+
+/// One quantity of practice − alone over the runs, at one real budget.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Paired {
+    /// Mean of practice − alone (cm for range and longest throw, % for effort).
+    pub mean: f64,
+    /// Runs where practice was better.
+    pub better: usize,
+    /// Where it was worse.
+    pub worse: usize,
+    /// Tied (ranges and throws within 1 mm, efforts within 0.1 %).
+    pub tied: usize,
+}
+
+/// The verdict at one real budget for one recipe on one reality.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct BudgetVerdict {
+    /// Real trials (teachers included).
+    pub real_trials: u64,
+    /// Learned range, practice − alone (cm).
+    pub range_cm: Paired,
+    /// Longest real throw, practice − alone (cm).
+    pub longest_cm: Paired,
+    /// Medium-distance effort, (practice − alone) / alone (%): negative saves effort.
+    pub medium_effort_pct: Paired,
+    /// Median |real − predicted| of the executed throws so far (cm).
+    pub prediction_median_cm: f64,
+    /// Their 90th percentile (cm).
+    pub prediction_p90_cm: f64,
+    /// Whether the issue's goal holds here: range better in ≥ 80 % of runs and by ≥ 20 cm on
+    /// average, no effort cost on average, prediction median ≤ 10 cm.
+    pub goal_met: bool,
 }
 
 /// The whole experiment.
@@ -609,11 +847,15 @@ pub struct Run {
 pub struct SimToReal {
     /// Configuration.
     pub config: SimToRealConfig,
-    /// The reality's name, from its hello.
-    pub reality: String,
-    /// Every run.
-    pub runs: Vec<Run>,
+    /// Every reality's runs.
+    pub realities: Vec<RealityRuns>,
+    /// Per reality (by name), per recipe (by name): the verdict after every real budget.
+    pub verdict: BTreeMap<String, BTreeMap<String, Vec<BudgetVerdict>>>,
 }
+
+/// The third reality's arguments to `gfi-reality`: a softer block (12 N·m/rad against the
+/// stand-in's 30) with three times its damping, so that no setting is tuned to one clamp.
+pub const OTHER_BLOCK: [&str; 4] = ["--clamp-stiffness", "12", "--clamp-damping", "0.012"];
 
 /// How to start the real plant.
 #[derive(Debug, Clone, PartialEq)]
@@ -625,6 +867,34 @@ pub struct RealityCommand {
 }
 
 impl RealityCommand {
+    /// The two stand-in realities: `gfi-reality` beside the running executable on its own
+    /// block, and on [`OTHER_BLOCK`] (another clamp stiffness and damping).
+    pub fn stand_ins() -> Result<Vec<Self>, ExperimentError> {
+        let own = Self::beside_current_exe()?;
+        let mut other = own.clone();
+        other.args = OTHER_BLOCK.iter().map(|s| s.to_string()).collect();
+        Ok(vec![own, other])
+    }
+
+    /// Parses `PROGRAM ARG …` (split on whitespace; the program alone is the usual case).
+    pub fn parse(spec: &str) -> Result<Self, ExperimentError> {
+        let mut words = spec.split_whitespace().map(String::from);
+        let program = words.next().ok_or_else(|| ExperimentError::InvalidConfig {
+            name: "reality",
+            value: 0.0,
+            reason: "an empty reality command".into(),
+        })?;
+        Ok(Self { program: PathBuf::from(program), args: words.collect() })
+    }
+
+    /// The command as a line of text.
+    pub fn display(&self) -> String {
+        std::iter::once(self.program.display().to_string())
+            .chain(self.args.iter().cloned())
+            .collect::<Vec<_>>()
+            .join(" ")
+    }
+
     /// `gfi-reality` beside the running executable (cargo puts every binary of the workspace
     /// in one directory).
     pub fn beside_current_exe() -> Result<Self, ExperimentError> {
@@ -711,6 +981,347 @@ fn calibration_sets(
     (cal, rest.into_iter().take(k).map(|x| x.1).collect())
 }
 
+/// The corrected model: the structural model's landing plus the residual model's mean.
+struct CorrectedPlant<'a> {
+    model: structural::StructuralThrower,
+    residual: Option<&'a residual::ResidualModel>,
+}
+
+impl Plant<1, ACTION_DIM> for CorrectedPlant<'_> {
+    fn bounds(&self) -> ActionBounds {
+        self.model.bounds()
+    }
+    fn execute(&mut self, a: &[f64; ACTION_DIM]) -> Result<Outcome<1>, PlantFailure> {
+        let mut o = self.model.execute(a)?;
+        if let Some(r) = self.residual {
+            o.result[0] += 10.0 * r.mean(a);
+        }
+        Ok(o)
+    }
+    fn predicted_effort(&self, a: &[f64; ACTION_DIM]) -> Option<f64> {
+        self.model.predicted_effort(a)
+    }
+    fn effort_gradient(&self, a: &[f64; ACTION_DIM]) -> Option<[f64; ACTION_DIM]> {
+        self.model.effort_gradient(a)
+    }
+}
+
+/// The successful real throws of a table.
+fn real_throws(l: &Learner<1, ACTION_DIM>) -> Vec<RealThrow> {
+    l.table().entries().iter().filter_map(|e| e.result.map(|r| (e.action, r[0]))).collect()
+}
+
+/// The held-out throws for a calibration set: the `k` others farthest from it in action space.
+fn held_out(b: &ActionBounds, throws: &[RealThrow], picks: &[usize], k: usize) -> Vec<RealThrow> {
+    let mut rest: Vec<(f64, RealThrow)> = throws
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| !picks.contains(i))
+        .map(|(_, t)| {
+            let d = picks
+                .iter()
+                .map(|&c| action_distance(b, &t.0, &throws[c].0))
+                .fold(f64::INFINITY, f64::min);
+            (d, *t)
+        })
+        .collect();
+    rest.sort_by(|x, y| y.0.total_cmp(&x.0));
+    rest.into_iter().take(k).map(|x| x.1).collect()
+}
+
+/// A simulated candidate: (command, corrected prediction mm, σ mm, effort, the model's own
+/// prediction mm).
+type Candidate = ([f64; ACTION_DIM], f64, f64, f64, f64);
+
+/// The holes of the real table inside its range: goals on the 10 mm grid from `start` to its
+/// longest throw with no real landing within 10 mm.
+fn holes(throws: &[RealThrow], start: f64) -> Vec<f64> {
+    let mut landings: Vec<f64> = throws.iter().map(|t| t.1).collect();
+    landings.sort_by(f64::total_cmp);
+    let longest = landings.last().copied().unwrap_or(start);
+    let mut out = Vec::new();
+    let mut g = start;
+    while g <= longest {
+        let i = landings.partition_point(|x| *x < g);
+        let near = [i.checked_sub(1), Some(i)]
+            .into_iter()
+            .flatten()
+            .filter_map(|j| landings.get(j))
+            .any(|x| (x - g).abs() <= 10.0);
+        if !near {
+            out.push(g);
+        }
+        g += 10.0;
+    }
+    out
+}
+
+/// Our choice of the throws executed on reality (the stated rule, `docs/sim-to-real.md`):
+/// a share `explore_share` of the budget for exploration — the untrusted candidates (σ >
+/// `trust_cm`) predicted beyond the real table's longest throw, nearest it first, a range step
+/// apart; of the rest, trusted candidates only (σ ≤ `trust_cm`) — half for range: targets a
+/// range step apart from the real table's longest throw outwards, each by its trusted candidate
+/// of least effort within half a step of it; then the real table's holes (each hole once, by
+/// its trusted candidate of least effort within 5 mm); then medium-distance effort savings
+/// against the real table's best entry (largest saving first); whatever is left of the budget
+/// goes to the trusted candidates of longest prediction, then to any candidate, never the same
+/// command twice.
+fn pick_trusted(
+    real: &Learner<1, ACTION_DIM>,
+    candidates: &[Candidate],
+    count: usize,
+    band: [f64; 2],
+    start: f64,
+    o: &OursConfig,
+) -> Result<Vec<(Candidate, Purpose)>, ExperimentError> {
+    let penalty = Penalty::default();
+    let longest = real.table().extent(0);
+    let trust = o.trust_cm * 10.0;
+    let step = o.range_step_mm;
+    let mut out: Vec<(Candidate, Purpose)> = Vec::new();
+    let taken = |out: &[(Candidate, Purpose)], c: &Candidate| {
+        out.iter().any(|(x, _)| x.0.map(f64::to_bits) == c.0.map(f64::to_bits))
+    };
+    let spaced = |out: &[(Candidate, Purpose)], c: &Candidate, p: Purpose, gap: f64| {
+        out.iter().filter(|(_, q)| *q == p).all(|(x, _)| (x.1 - c.1).abs() >= gap)
+    };
+    let explore = ((o.explore_share * count as f64).round() as usize).min(count);
+    let mut untrusted: Vec<&Candidate> =
+        candidates.iter().filter(|c| c.2 > trust && c.1 > longest).collect();
+    untrusted.sort_by(|x, y| x.1.total_cmp(&y.1));
+    for c in untrusted {
+        if out.len() >= explore {
+            break;
+        }
+        if spaced(&out, c, Purpose::Explore, step) && !taken(&out, c) {
+            out.push((*c, Purpose::Explore));
+        }
+    }
+    let trusted: Vec<&Candidate> = candidates.iter().filter(|c| c.2 <= trust).collect();
+    let range_quota = out.len() + (count - out.len()) / 2;
+    let farthest = trusted.iter().map(|c| c.1).fold(f64::NEG_INFINITY, f64::max);
+    let mut target = longest + step;
+    while out.len() < range_quota && target - 0.5 * step <= farthest {
+        let best = trusted
+            .iter()
+            .filter(|c| (c.1 - target).abs() <= 0.5 * step && !taken(&out, c))
+            .min_by(|x, y| x.3.total_cmp(&y.3));
+        if let Some(c) = best {
+            out.push((**c, Purpose::Range));
+        }
+        target += step;
+    }
+    let real_set = real_throws(real);
+    for g in holes(&real_set, start) {
+        if out.len() >= count {
+            break;
+        }
+        let best = trusted
+            .iter()
+            .filter(|c| (c.1 - g).abs() <= 5.0 && !taken(&out, c))
+            .min_by(|x, y| x.3.total_cmp(&y.3));
+        if let Some(c) = best {
+            out.push((**c, Purpose::Hole));
+        }
+    }
+    let mut savings = Vec::new();
+    for c in trusted.iter().filter(|c| c.1 >= band[0] && c.1 <= band[1]) {
+        let b = query::best_entry(real.table(), &[c.1], &penalty)?;
+        let saving = b.penalty - c.3;
+        if saving > 0.0 {
+            savings.push((saving, **c));
+        }
+    }
+    savings.sort_by(|a, b| b.0.total_cmp(&a.0));
+    for (_, c) in savings {
+        if out.len() >= count {
+            break;
+        }
+        if spaced(&out, &c, Purpose::Effort, 10.0) && !taken(&out, &c) {
+            out.push((c, Purpose::Effort));
+        }
+    }
+    let mut fill: Vec<&Candidate> = trusted.clone();
+    fill.sort_by(|x, y| y.1.total_cmp(&x.1));
+    let mut any: Vec<&Candidate> = candidates.iter().collect();
+    any.sort_by(|x, y| y.1.total_cmp(&x.1));
+    for c in fill.into_iter().chain(any) {
+        if out.len() >= count {
+            break;
+        }
+        if !taken(&out, c) {
+            out.push((*c, Purpose::Fill));
+        }
+    }
+    Ok(out)
+}
+
+/// Our recipe's state carried from round to round.
+struct OursState {
+    structure: structural::Structure,
+    residual: Option<residual::ResidualModel>,
+}
+
+/// The residual points: (command, real − model in cm) over `throws`.
+fn residual_points(
+    t: &mut structural::StructuralThrower,
+    throws: &[RealThrow],
+) -> Vec<([f64; ACTION_DIM], f64)> {
+    throws.iter().filter_map(|(a, r)| t.landing(a).map(|m| (*a, (r - m) / 10.0))).collect()
+}
+
+/// Leave-one-out mean |error| of the residual model on its own points (cm): each point
+/// predicted by the model fitted to the others at the same hyperparameters would need n fits;
+/// the closed form for a Gaussian process gives it at once: r_i − μ_{−i} = α_i / [K⁻¹]_ii.
+fn loo_error(points: &[([f64; ACTION_DIM], f64)], m: &residual::ResidualModel) -> f64 {
+    let errs: Vec<f64> = (0..points.len()).filter_map(|i| m.loo_residual(i)).collect();
+    mean(errs.iter().map(|e| e.abs()))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn ours_round(
+    cfg: &SimToRealConfig,
+    model: &structural::StructuralModel,
+    state: &mut OursState,
+    practice: &Learner<1, ACTION_DIM>,
+    stream_index: u64,
+    band: [f64; 2],
+    start: f64,
+) -> Result<(Round, Vec<(Candidate, Purpose, f64)>), ExperimentError> {
+    let o = &cfg.ours;
+    let b = practice.bounds().clone();
+    let throws = real_throws(practice);
+    let picks = structural::informative_throws(&throws, &b, o.calibration_throws);
+    let cal: Vec<RealThrow> = picks.iter().map(|&i| throws[i]).collect();
+    let held = held_out(&b, &throws, &picks, o.calibration_throws);
+    let fit = structural::calibrate_structure(model, &state.structure, &cal, &held, &o.fit)?;
+    state.structure = fit.structure;
+    let mut plant = model.thrower(&state.structure)?;
+    let points = residual_points(&mut plant, &throws);
+    let table_error_model_cm = mean(points.iter().map(|p| p.1.abs()));
+    let residual_fallback = match residual::ResidualModel::fit(&points, &b) {
+        Ok(m) => {
+            state.residual = Some(m);
+            None
+        }
+        Err(e) => Some(e),
+    };
+    let table_error_corrected_cm = match (&state.residual, &residual_fallback) {
+        (Some(m), None) => loo_error(&points, m),
+        _ => f64::NAN,
+    };
+    let residual =
+        state.residual.as_ref().map(|m| ResidualSummary { points: m.len(), hyper: m.hyper() });
+    let mut corrected = CorrectedPlant { model: plant, residual: state.residual.as_ref() };
+    let mut sc = practice.config().clone();
+    sc.stream_index = stream_index;
+    let mut sim = Learner::<1, ACTION_DIM>::new(sc, corrected.bounds())?;
+    for e in practice.table().entries() {
+        let outcome = match e.result {
+            Some(r) => Ok(Outcome { result: r, effort: e.effort }),
+            None => Err(PlantFailure { reason: "failed on reality".into() }),
+        };
+        sim.record_seed(e.action, outcome)?;
+    }
+    let base = sim.iteration() as usize;
+    let t0 = std::time::Instant::now();
+    sim.run(&mut corrected, cfg.sim_trials)?;
+    let sim_seconds = t0.elapsed().as_secs_f64();
+    let candidates: Vec<Candidate> = sim.table().entries()[base..]
+        .iter()
+        .filter_map(|e| {
+            let r = e.result?;
+            let (mu, sigma) =
+                state.residual.as_ref().map_or((0.0, f64::INFINITY), |m| m.predict(&e.action));
+            Some((e.action, r[0], 10.0 * sigma, e.effort, r[0] - 10.0 * mu))
+        })
+        .collect();
+    let chosen = pick_trusted(practice, &candidates, cfg.executed, band, start, o)?;
+    let with_distance = chosen
+        .into_iter()
+        .map(|(c, p)| {
+            let d =
+                cal.iter().map(|x| action_distance(&b, &c.0, &x.0)).fold(f64::INFINITY, f64::min);
+            (c, p, d)
+        })
+        .collect();
+    let round = Round {
+        calibration: None,
+        structural: Some(fit),
+        residual,
+        residual_fallback,
+        table_error_model_cm,
+        table_error_corrected_cm,
+        executed: Vec::new(),
+        prediction_error_cm: f64::NAN,
+        prediction_bias_cm: f64::NAN,
+        prediction_error_near_cm: f64::NAN,
+        prediction_error_far_cm: f64::NAN,
+        sim_seconds,
+    };
+    Ok((round, with_distance))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn paper_round(
+    cfg: &SimToRealConfig,
+    model: &CrudeModel,
+    practice: &Learner<1, ACTION_DIM>,
+    stream_index: u64,
+    band: [f64; 2],
+) -> Result<(Round, Vec<(Candidate, Purpose, f64)>), ExperimentError> {
+    let (cal_set, held) =
+        calibration_sets(practice, cfg.calibration_throws, cfg.calibration_choice);
+    let calibration = calibrate(model, &cal_set, &held, cfg.fit_damping, cfg.prior_cm)?;
+    let mut sim_plant = model.thrower(&calibration.scales)?;
+    let throws = real_throws(practice);
+    let table_error_model_cm = mean(
+        throws.iter().filter_map(|(a, r)| sim_plant.landing(a).map(|m| ((r - m) / 10.0).abs())),
+    );
+    let mut sc = practice.config().clone();
+    sc.stream_index = stream_index;
+    let mut sim = Learner::<1, ACTION_DIM>::new(sc, sim_plant.bounds())?;
+    for e in practice.table().entries() {
+        let outcome = match e.result {
+            Some(r) => Ok(Outcome { result: r, effort: e.effort }),
+            None => Err(PlantFailure { reason: "failed on reality".into() }),
+        };
+        sim.record_seed(e.action, outcome)?;
+    }
+    let base = sim.iteration();
+    let t0 = std::time::Instant::now();
+    sim.run(&mut sim_plant, cfg.sim_trials)?;
+    let sim_seconds = t0.elapsed().as_secs_f64();
+    let picks = pick_promising(practice, &sim, base as usize, cfg.executed, band)?;
+    let b = practice.bounds().clone();
+    let chosen = picks
+        .into_iter()
+        .map(|(a, predicted, for_range)| {
+            let d =
+                cal_set.iter().map(|c| action_distance(&b, &a, &c.0)).fold(f64::INFINITY, f64::min);
+            let effort =
+                Plant::<1, ACTION_DIM>::predicted_effort(&sim_plant, &a).unwrap_or(f64::NAN);
+            let purpose = if for_range { Purpose::Range } else { Purpose::Effort };
+            ((a, predicted, f64::NAN, effort, predicted), purpose, d)
+        })
+        .collect();
+    let round = Round {
+        calibration: Some(calibration),
+        structural: None,
+        residual: None,
+        residual_fallback: None,
+        table_error_model_cm,
+        table_error_corrected_cm: f64::NAN,
+        executed: Vec::new(),
+        prediction_error_cm: f64::NAN,
+        prediction_bias_cm: f64::NAN,
+        prediction_error_near_cm: f64::NAN,
+        prediction_error_far_cm: f64::NAN,
+        sim_seconds,
+    };
+    Ok((round, chosen))
+}
+
 fn one_run(
     cfg: &SimToRealConfig,
     reality: &RealityCommand,
@@ -740,60 +1351,68 @@ fn one_run(
     let first_range = table_range(&alone, &mut truth, start);
     let third = (first_range - start).max(30.0) / 3.0;
     let band = [start + third, start + 2.0 * third];
-    let mut practice = alone.clone();
-    let mut alone_evals = vec![evaluate(&alone, &mut truth, start, band)?];
-    let mut practice_evals = alone_evals.clone();
-    let model = CrudeModel::new(cfg.crude());
-    let mut rounds = Vec::new();
+    let first = evaluate(&alone, &mut truth, start, band)?;
+    let mut alone_evals = vec![first];
+    let mut arms: Vec<(Learner<1, ACTION_DIM>, Arm)> = cfg
+        .recipes
+        .iter()
+        .map(|&recipe| {
+            (alone.clone(), Arm { recipe, evaluations: vec![first], rounds: Vec::new() })
+        })
+        .collect();
+    let crude = CrudeModel::new(cfg.crude());
+    let ours_model = structural::StructuralModel::new(cfg.ours.model, cfg.ours.horizon_s);
+    let mut ours_state = OursState { structure: structural::Structure::NOMINAL, residual: None };
     for round in 0..cfg.rounds {
         // Reality alone: the same number of real trials, by GFI.
         let target = alone.iteration() + cfg.executed as u64;
         drive_with(&mut alone, &mut real, target, None)?;
         alone_evals.push(evaluate(&alone, &mut truth, start, band)?);
-        // Mental practice: calibrate, practise, execute the most promising.
-        let (cal_set, held) =
-            calibration_sets(&practice, cfg.calibration_throws, cfg.calibration_choice);
-        let calibration = calibrate(&model, &cal_set, &held, cfg.fit_damping, cfg.prior_cm)?;
-        let mut sim_plant = model.thrower(&calibration.scales)?;
-        let mut sc = practice.config().clone();
-        sc.stream_index = (1u64 << 40) | ((round as u64) << 32) | run as u64;
-        let mut sim = Learner::<1, ACTION_DIM>::new(sc, sim_plant.bounds())?;
-        for e in practice.table().entries() {
-            let outcome = match e.result {
-                Some(r) => Ok(Outcome { result: r, effort: e.effort }),
-                None => Err(PlantFailure { reason: "failed on reality".into() }),
+        for (practice, arm) in &mut arms {
+            // Each arm practises on its own stream: recipe r, round k, run i.
+            let stream_index =
+                (1u64 << 40) | ((arm.recipe as u64) << 36) | ((round as u64) << 32) | run as u64;
+            let (mut summary, chosen) = match arm.recipe {
+                Recipe::Paper => paper_round(cfg, &crude, practice, stream_index, band)?,
+                Recipe::Ours => ours_round(
+                    cfg,
+                    &ours_model,
+                    &mut ours_state,
+                    practice,
+                    stream_index,
+                    band,
+                    start,
+                )?,
             };
-            sim.record_seed(e.action, outcome)?;
+            let mut executed = Vec::new();
+            for ((a, predicted, sigma, _, model_mm), purpose, distance) in chosen {
+                let id = practice.iteration() + 1;
+                let outcome = real.trial(id, &a)?;
+                let real_mm = outcome.as_ref().ok().map(|o| o.result[0]);
+                practice.record_seed(a, outcome)?;
+                executed.push(Executed {
+                    predicted_mm: predicted,
+                    model_mm,
+                    sigma_mm: sigma.is_finite().then_some(sigma),
+                    real_mm,
+                    purpose,
+                    distance,
+                });
+            }
+            summarise_predictions(&mut summary, executed);
+            arm.evaluations.push(evaluate(practice, &mut truth, start, band)?);
+            arm.rounds.push(summary);
         }
-        let base = sim.iteration();
-        let t0 = std::time::Instant::now();
-        sim.run(&mut sim_plant, cfg.sim_trials)?;
-        let sim_seconds = t0.elapsed().as_secs_f64();
-        let picks = pick_promising(&practice, &sim, base as usize, cfg.executed, band)?;
-        let b = practice.bounds().clone();
-        let mut executed = Vec::new();
-        for (a, predicted, for_range) in picks {
-            let id = practice.iteration() + 1;
-            let outcome = real.trial(id, &a)?;
-            let real_landing = outcome.as_ref().ok().map(|o| o.result[0]);
-            practice.record_seed(a, outcome)?;
-            let near =
-                cal_set.iter().map(|c| action_distance(&b, &a, &c.0)).fold(f64::INFINITY, f64::min);
-            executed.push((predicted, real_landing, for_range, near));
-        }
-        practice_evals.push(evaluate(&practice, &mut truth, start, band)?);
-        rounds.push(round_summary(calibration, executed, sim_seconds));
     }
-    Ok((Run { run, medium_band: band, alone: alone_evals, practice: practice_evals, rounds }, name))
+    let arms = arms.into_iter().map(|(_, a)| a).collect();
+    Ok((Run { run, medium_band: band, alone: alone_evals, arms }, name))
 }
 
-fn round_summary(
-    calibration: Calibration,
-    executed: Vec<(f64, Option<f64>, bool, f64)>,
-    sim_seconds: f64,
-) -> Round {
-    let landed: Vec<(f64, f64, f64)> =
-        executed.iter().filter_map(|(p, r, _, d)| r.map(|r| (*p, r, *d))).collect();
+fn summarise_predictions(round: &mut Round, executed: Vec<Executed>) {
+    let landed: Vec<(f64, f64, f64)> = executed
+        .iter()
+        .filter_map(|x| x.real_mm.map(|r| (x.predicted_mm, r, x.distance)))
+        .collect();
     let err = |xs: &[(f64, f64, f64)]| {
         if xs.is_empty() {
             f64::NAN
@@ -811,15 +1430,11 @@ fn round_summary(
     let median = ds.get(ds.len() / 2).copied().unwrap_or(0.0);
     let near: Vec<_> = landed.iter().copied().filter(|x| x.2 <= median).collect();
     let far: Vec<_> = landed.iter().copied().filter(|x| x.2 > median).collect();
-    Round {
-        calibration,
-        prediction_error_cm: err(&landed),
-        prediction_bias_cm: bias,
-        prediction_error_near_cm: err(&near),
-        prediction_error_far_cm: err(&far),
-        executed,
-        sim_seconds,
-    }
+    round.prediction_error_cm = err(&landed);
+    round.prediction_bias_cm = bias;
+    round.prediction_error_near_cm = err(&near);
+    round.prediction_error_far_cm = err(&far);
+    round.executed = executed;
 }
 
 /// The simulated throws of largest predicted gain: half by range (the longest predicted
@@ -882,33 +1497,147 @@ fn pick_promising(
     Ok(out)
 }
 
-/// Number of runs (for a progress bar).
-pub fn job_count(cfg: &SimToRealConfig) -> u64 {
-    cfg.runs as u64
+/// Number of runs (for a progress bar): every run on every reality.
+pub fn job_count(cfg: &SimToRealConfig, realities: usize) -> u64 {
+    (cfg.runs * realities.max(1)) as u64
 }
 
-/// Runs the experiment, calling `progress` after each run.
+/// Runs the experiment on every reality of `realities`, calling `progress` after each run.
 pub fn run_with_progress(
     cfg: &SimToRealConfig,
-    reality: &RealityCommand,
+    realities: &[RealityCommand],
     progress: &(dyn Fn() + Sync),
 ) -> Result<SimToReal, ExperimentError> {
     cfg.validate()?;
-    let runs: Vec<usize> = (0..cfg.runs).collect();
-    let results = crate::runner::par_map(&runs, |_, &r| one_run(cfg, reality, r), progress)?;
-    let reality_name = results.first().map(|x| x.1.clone()).unwrap_or_default();
-    Ok(SimToReal {
-        config: cfg.clone(),
-        reality: reality_name,
-        runs: results.into_iter().map(|x| x.0).collect(),
-    })
+    if realities.is_empty() {
+        return Err(ExperimentError::InvalidConfig {
+            name: "realities",
+            value: 0.0,
+            reason: "at least one reality is needed".into(),
+        });
+    }
+    let jobs: Vec<(usize, usize)> =
+        (0..realities.len()).flat_map(|q| (0..cfg.runs).map(move |r| (q, r))).collect();
+    let results =
+        crate::runner::par_map(&jobs, |_, &(q, r)| one_run(cfg, &realities[q], r), progress)?;
+    let mut out: Vec<RealityRuns> = realities
+        .iter()
+        .map(|c| RealityRuns { reality: String::new(), command: c.display(), runs: Vec::new() })
+        .collect();
+    for (&(q, _), (run, name)) in jobs.iter().zip(results) {
+        out[q].reality = name;
+        out[q].runs.push(run);
+    }
+    let mut verdict = BTreeMap::new();
+    for r in &out {
+        let mut per_recipe = BTreeMap::new();
+        for (k, recipe) in cfg.recipes.iter().enumerate() {
+            per_recipe.insert(recipe.name().to_string(), verdict_of(&r.runs, k));
+        }
+        verdict.insert(r.reality.clone(), per_recipe);
+    }
+    Ok(SimToReal { config: cfg.clone(), realities: out, verdict })
 }
 
-/// The cells over runs of one quantity at evaluation `k` of one arm.
-pub fn cell_of(runs: &[Run], practice: bool, k: usize, f: impl Fn(&Evaluation) -> f64) -> Cell {
+/// The quantile `p` of `v` (linear interpolation; NaN when empty).
+fn quantile(mut v: Vec<f64>, p: f64) -> f64 {
+    v.retain(|x| x.is_finite());
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let x = p * (v.len() - 1) as f64;
+    let (i, f) = (x.floor() as usize, x - x.floor());
+    if i + 1 < v.len() { v[i] * (1.0 - f) + v[i + 1] * f } else { v[i] }
+}
+
+fn paired(diffs: &[Option<f64>]) -> Paired {
+    let (mut better, mut worse, mut tied) = (0, 0, 0);
+    for d in diffs {
+        match d {
+            Some(x) if *x > 0.0 => better += 1,
+            Some(x) if *x < 0.0 => worse += 1,
+            _ => tied += 1,
+        }
+    }
+    Paired { mean: f64::NAN, better, worse, tied }
+}
+
+/// The verdict of arm `k` over `runs` at every real budget.
+pub fn verdict_of(runs: &[Run], k: usize) -> Vec<BudgetVerdict> {
+    let evals = runs.first().map_or(0, |r| r.alone.len());
+    (0..evals)
+        .map(|e| {
+            let pairs: Vec<(Evaluation, Evaluation)> = runs
+                .iter()
+                .filter_map(|r| Some((*r.alone.get(e)?, *r.arms.get(k)?.evaluations.get(e)?)))
+                .collect();
+            // Ranges and longest throws are compared to the millimetre (ranges are multiples
+            // of the 10 mm grid from the same start), efforts to 0.1 %.
+            let mm = |x: f64, y: f64| {
+                let d = y - x;
+                (d.abs() >= 1.0).then_some(d)
+            };
+            let range: Vec<Option<f64>> =
+                pairs.iter().map(|(a, p)| mm(a.range_mm, p.range_mm)).collect();
+            let longest: Vec<Option<f64>> =
+                pairs.iter().map(|(a, p)| mm(a.longest_mm, p.longest_mm)).collect();
+            let effort: Vec<Option<f64>> = pairs
+                .iter()
+                .map(|(a, p)| {
+                    let d = (p.medium_effort - a.medium_effort) / a.medium_effort * 100.0;
+                    // Less effort is better: the sign flips for the tally.
+                    (d.abs() >= 0.1).then_some(-d)
+                })
+                .collect();
+            let mut range_cm = paired(&range);
+            range_cm.mean = mean(pairs.iter().map(|(a, p)| p.range_mm - a.range_mm)) / 10.0;
+            let mut longest_cm = paired(&longest);
+            longest_cm.mean = mean(pairs.iter().map(|(a, p)| p.longest_mm - a.longest_mm)) / 10.0;
+            let mut medium_effort_pct = paired(&effort);
+            medium_effort_pct.mean = mean(
+                pairs
+                    .iter()
+                    .map(|(a, p)| (p.medium_effort - a.medium_effort) / a.medium_effort * 100.0),
+            );
+            // The executed throws of the rounds before this evaluation.
+            let errors: Vec<f64> = runs
+                .iter()
+                .filter_map(|r| r.arms.get(k))
+                .flat_map(|a| a.rounds.iter().take(e))
+                .flat_map(|x| x.executed.iter())
+                .filter_map(|x| x.real_mm.map(|r| (r - x.predicted_mm).abs() / 10.0))
+                .collect();
+            let prediction_median_cm = quantile(errors.clone(), 0.5);
+            let prediction_p90_cm = quantile(errors, 0.9);
+            let n = pairs.len();
+            let goal_met = n > 0
+                && range_cm.better * 5 >= n * 4
+                && range_cm.mean >= 20.0
+                && medium_effort_pct.mean <= 0.0
+                && prediction_median_cm <= 10.0;
+            BudgetVerdict {
+                real_trials: pairs.first().map_or(0, |p| p.0.real_trials),
+                range_cm,
+                longest_cm,
+                medium_effort_pct,
+                prediction_median_cm,
+                prediction_p90_cm,
+                goal_met,
+            }
+        })
+        .collect()
+}
+
+/// The cells over runs of one quantity at evaluation `k` of reality alone (`arm` `None`) or
+/// of practice arm `arm`.
+pub fn cell_of(runs: &[Run], arm: Option<usize>, k: usize, f: impl Fn(&Evaluation) -> f64) -> Cell {
     let v: Vec<f64> = runs
         .iter()
-        .filter_map(|r| if practice { r.practice.get(k) } else { r.alone.get(k) })
+        .filter_map(|r| match arm {
+            None => r.alone.get(k),
+            Some(a) => r.arms.get(a)?.evaluations.get(k),
+        })
         .map(f)
         .collect();
     Cell::of(&v)
@@ -927,6 +1656,20 @@ fn mean(v: impl Iterator<Item = f64>) -> f64 {
     if n == 0 { f64::NAN } else { s / n as f64 }
 }
 
+fn purpose_name(p: Purpose) -> &'static str {
+    match p {
+        Purpose::Range => "range",
+        Purpose::Hole => "hole",
+        Purpose::Effort => "effort",
+        Purpose::Explore => "explore",
+        Purpose::Fill => "fill",
+    }
+}
+
+fn paired_cell(p: &Paired, digits: usize) -> String {
+    format!("{:+.*} ({} / {} / {})", digits, p.mean, p.better, p.worse, p.tied)
+}
+
 /// The Markdown report.
 pub fn markdown(t: &SimToReal, revision: &str, wall_seconds: f64) -> String {
     use std::fmt::Write as _;
@@ -935,208 +1678,245 @@ pub fn markdown(t: &SimToReal, revision: &str, wall_seconds: f64) -> String {
     let _ = writeln!(s, "# Simulation and reality (the paper's §4.3)\n");
     let _ = writeln!(
         s,
-        "Reality: `{}`, another process speaking the plant protocol. The crude model: thrower-flex \
-         N = 3, variant P (the paper's), its default stick, ball and damping, a {} s horizon. {} runs; \
-         per run {} real trials from the real plant's three teacher throws, then {} rounds of: \
-         calibrate on {} real throws, {} simulated GFI trials from the real table, {} simulated \
-         throws executed on reality. The comparison arm spends the same real trials on GFI on \
-         reality alone. Cells: mean over runs (interquartile range).\n",
-        t.reality,
-        c.crude_horizon_s,
+        "{} realities, each another process speaking the plant protocol; {} runs on each. Per \
+         run: {} real trials from the real plant's three teacher throws, then {} rounds of \
+         calibrate → practise ({} simulated GFI trials from the real table) → execute {} \
+         simulated throws on reality, for each recipe ({}); the comparison arm spends the same \
+         real trials on GFI on reality alone. The paper's recipe: the crude model (N = 3, \
+         variant P) with gravity, ball-mass and time scales fitted on {} real throws at evenly \
+         spaced distances, the best {} executed. Ours: the {} model's structure fitted on the {} \
+         most informative real throws, a residual model on every real throw, practice on the \
+         corrected model, throws executed by the trust rule (σ ≤ {} cm, range targets {} mm \
+         apart, {} % exploration). Cells: mean over runs (interquartile range); paired cells: mean of \
+         practice − alone (runs better / worse / tied).\n",
+        t.realities.len(),
         c.runs,
         c.real_trials,
         c.rounds,
-        c.calibration_throws,
         c.sim_trials,
-        c.executed
-    );
-    // Calibration.
-    let cals: Vec<&Calibration> =
-        t.runs.iter().flat_map(|r| r.rounds.iter().map(|x| &x.calibration)).collect();
-    let _ = writeln!(s, "## Calibration\n");
-    let _ = writeln!(
-        s,
-        "Levenberg–Marquardt (crate levenberg-marquardt) over the log-scales of gravity, ball mass \
-         and time{}, on {} real throws at evenly spaced quantiles of the distances reached; held \
-         out: the {} other real throws farthest from them in action space. The paper: 5 throws, \
-         33 → 10 cm, gravity × 0.5, ball mass × 0.8, time × 1.1.\n",
-        if c.fit_damping { " and damping" } else { "" },
+        c.executed,
+        c.recipes.iter().map(|r| r.name()).collect::<Vec<_>>().join(", "),
         c.calibration_throws,
-        c.calibration_throws
+        c.executed,
+        c.ours.model.name(),
+        c.ours.calibration_throws,
+        c.ours.trust_cm,
+        c.ours.range_step_mm,
+        (c.ours.explore_share * 100.0).round(),
     );
+    let _ = writeln!(s, "## Verdict: practice − alone at equal real trials\n");
     let _ = writeln!(
         s,
-        "| run | round | gravity × | ball mass × | time × | condition | calibration throws: error before → after (cm) | held out: before → after (cm) |"
+        "| reality | recipe | real trials | learned range (cm) | longest throw (cm) | medium effort (%) | executed: median error (cm) | p90 (cm) | goal |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
-    for r in &t.runs {
-        for (k, x) in r.rounds.iter().enumerate() {
-            let cal = &x.calibration;
-            let _ = writeln!(
-                s,
-                "| {} | {} | {:.3} ± {:.3} | {:.3} ± {:.3} | {:.3} ± {:.3} | {:.0} | {:.1} → {:.1} | {:.1} → {:.1} |",
-                r.run,
-                k + 1,
-                cal.scales.gravity,
-                cal.std_errors.gravity,
-                cal.scales.ball_mass,
-                cal.std_errors.ball_mass,
-                cal.scales.time,
-                cal.std_errors.time,
-                cal.condition,
-                cal.error_before_cm,
-                cal.error_after_cm,
-                cal.held_out_before_cm,
-                cal.held_out_after_cm
-            );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
+    for (reality, per) in &t.verdict {
+        for (recipe, rows) in per {
+            for v in rows.iter().skip(1) {
+                let _ = writeln!(
+                    s,
+                    "| {reality} | {recipe} | {} | {} | {} | {} | {:.1} | {:.1} | {} |",
+                    v.real_trials,
+                    paired_cell(&v.range_cm, 1),
+                    paired_cell(&v.longest_cm, 1),
+                    paired_cell(&v.medium_effort_pct, 1),
+                    v.prediction_median_cm,
+                    v.prediction_p90_cm,
+                    if v.goal_met { "met" } else { "missed" }
+                );
+            }
         }
     }
     let _ = writeln!(
         s,
-        "\nMean over all calibrations: calibration throws {:.1} → {:.1} cm, held-out throws {:.1} → {:.1} cm.\n",
-        mean(cals.iter().map(|c| c.error_before_cm)),
-        mean(cals.iter().map(|c| c.error_after_cm)),
-        mean(cals.iter().map(|c| c.held_out_before_cm)),
-        mean(cals.iter().map(|c| c.held_out_after_cm)),
+        "\nThe goal (issue 25, after 175 real trials): range better in ≥ 8 of 10 runs and by ≥ 20 cm \
+         on average, no effort cost on average, executed throws' prediction median ≤ 10 cm.\n"
     );
-    // The first round: the paper's single calibration, on throws GFI found on reality alone.
-    let firsts: Vec<&Calibration> =
-        t.runs.iter().filter_map(|r| r.rounds.first().map(|x| &x.calibration)).collect();
-    let median = |mut v: Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
-    };
-    let _ = writeln!(
-        s,
-        "First round only (the paper's single calibration, on throws GFI found on reality alone): \
-         calibration throws {:.1} → {:.1} cm (medians {:.1} → {:.1}), held-out throws {:.1} → {:.1} cm.\n",
-        mean(firsts.iter().map(|c| c.error_before_cm)),
-        mean(firsts.iter().map(|c| c.error_after_cm)),
-        median(firsts.iter().map(|c| c.error_before_cm).collect()),
-        median(firsts.iter().map(|c| c.error_after_cm).collect()),
-        mean(firsts.iter().map(|c| c.held_out_before_cm)),
-        mean(firsts.iter().map(|c| c.held_out_after_cm)),
-    );
-    // Predictions.
-    let rounds: Vec<&Round> = t.runs.iter().flat_map(|r| r.rounds.iter()).collect();
-    let _ = writeln!(s, "## How well the model predicted the executed throws\n");
-    let _ = writeln!(
-        s,
-        "Mean |real − predicted| over the executed simulated throws: {:.1} cm (signed mean real − \
-         predicted {:+.1} cm); for those nearer the calibration throws in action space than the \
-         median, {:.1} cm; for the farther half, {:.1} cm. The paper: throws unlike the \
-         calibration set were poorly predicted, and reality almost always threw shorter.\n",
-        mean(rounds.iter().map(|r| r.prediction_error_cm)),
-        mean(rounds.iter().map(|r| r.prediction_bias_cm)),
-        mean(rounds.iter().map(|r| r.prediction_error_near_cm)),
-        mean(rounds.iter().map(|r| r.prediction_error_far_cm)),
-    );
-    // The comparison.
-    let _ = writeln!(s, "## Mental practice against reality alone, at equal real trials\n");
-    let _ = writeln!(
-        s,
-        "| real trials | learned range, alone (cm) | with practice (cm) | longest throw, alone (cm) | with practice (cm) | medium-distance effort, alone | with practice |"
-    );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|");
-    let evals = t.runs.first().map_or(0, |r| r.alone.len());
-    for k in 0..evals {
-        let n = t.runs[0].alone[k].real_trials;
-        let _ = writeln!(
-            s,
-            "| {n} | {} | {} | {} | {} | {} | {} |",
-            fmt_cell(&cell_of(&t.runs, false, k, |e| e.range_mm), 10.0),
-            fmt_cell(&cell_of(&t.runs, true, k, |e| e.range_mm), 10.0),
-            fmt_cell(&cell_of(&t.runs, false, k, |e| e.longest_mm), 10.0),
-            fmt_cell(&cell_of(&t.runs, true, k, |e| e.longest_mm), 10.0),
-            fmt_cell(&cell_of(&t.runs, false, k, |e| e.medium_effort), 1.0),
-            fmt_cell(&cell_of(&t.runs, true, k, |e| e.medium_effort), 1.0),
-        );
+    for (q, r) in t.realities.iter().enumerate() {
+        let _ = writeln!(s, "## Reality {}: {}\n", q + 1, r.reality);
+        let _ = writeln!(s, "Started as `{}`.\n", r.command);
+        let mut head = String::from("| real trials | learned range, alone (cm)");
+        let mut rule = String::from("|---|---");
+        for recipe in &c.recipes {
+            let _ = write!(head, " | {} (cm)", recipe.name());
+            rule.push_str("|---");
+        }
+        head.push_str(" | longest, alone (cm)");
+        rule.push_str("|---");
+        for recipe in &c.recipes {
+            let _ = write!(head, " | {} (cm)", recipe.name());
+            rule.push_str("|---");
+        }
+        head.push_str(" | effort, alone");
+        rule.push_str("|---");
+        for recipe in &c.recipes {
+            let _ = write!(head, " | {}", recipe.name());
+            rule.push_str("|---");
+        }
+        let _ = writeln!(s, "{head} |\n{rule}|");
+        let evals = r.runs.first().map_or(0, |x| x.alone.len());
+        for k in 0..evals {
+            let mut line = format!("| {}", r.runs[0].alone[k].real_trials);
+            for (f, unit) in [
+                (&(|e: &Evaluation| e.range_mm) as &dyn Fn(&Evaluation) -> f64, 10.0),
+                (&|e: &Evaluation| e.longest_mm, 10.0),
+                (&|e: &Evaluation| e.medium_effort, 1.0),
+            ] {
+                let _ = write!(line, " | {}", fmt_cell(&cell_of(&r.runs, None, k, f), unit));
+                for a in 0..c.recipes.len() {
+                    let _ = write!(line, " | {}", fmt_cell(&cell_of(&r.runs, Some(a), k, f), unit));
+                }
+            }
+            let _ = writeln!(s, "{line} |");
+        }
+        for (a, recipe) in c.recipes.iter().enumerate() {
+            let rounds: Vec<&Round> =
+                r.runs.iter().filter_map(|x| x.arms.get(a)).flat_map(|x| x.rounds.iter()).collect();
+            let _ = writeln!(s, "\n### {} recipe\n", recipe.name());
+            let cals: Vec<&Calibration> =
+                rounds.iter().filter_map(|x| x.calibration.as_ref()).collect();
+            if !cals.is_empty() {
+                let _ = writeln!(
+                    s,
+                    "Calibration (3 scales): gravity × {:.3}, ball mass × {:.3}, time × {:.3} on \
+                     average; calibration throws {:.1} → {:.1} cm, held-out throws {:.1} → {:.1} cm.",
+                    mean(cals.iter().map(|c| c.scales.gravity)),
+                    mean(cals.iter().map(|c| c.scales.ball_mass)),
+                    mean(cals.iter().map(|c| c.scales.time)),
+                    mean(cals.iter().map(|c| c.error_before_cm)),
+                    mean(cals.iter().map(|c| c.error_after_cm)),
+                    mean(cals.iter().map(|c| c.held_out_before_cm)),
+                    mean(cals.iter().map(|c| c.held_out_after_cm)),
+                );
+            }
+            let fits: Vec<&structural::StructuralFit> =
+                rounds.iter().filter_map(|x| x.structural.as_ref()).collect();
+            if !fits.is_empty() {
+                let taken: Vec<&&structural::StructuralFit> =
+                    fits.iter().filter(|f| f.fallback.is_none()).collect();
+                let _ = writeln!(
+                    s,
+                    "Structural calibration ({} fits, {} fell back to the previous structure): \
+                     calibration throws {:.1} → {:.1} cm, held-out throws {:.1} → {:.1} cm on \
+                     average; {:.0} model throws per fit.\n",
+                    fits.len(),
+                    fits.len() - taken.len(),
+                    mean(fits.iter().map(|f| f.error_before_cm)),
+                    mean(fits.iter().map(|f| f.error_after_cm)),
+                    mean(fits.iter().map(|f| f.held_out_before_cm)),
+                    mean(fits.iter().map(|f| f.held_out_after_cm)),
+                    mean(fits.iter().map(|f| f.evaluations as f64)),
+                );
+                let mut reasons: BTreeMap<String, usize> = BTreeMap::new();
+                for f in &fits {
+                    if let Some(fb) = &f.fallback {
+                        let key = format!("{fb}");
+                        let key = key.split(" (").next().unwrap_or("").to_string();
+                        *reasons.entry(key).or_default() += 1;
+                    }
+                }
+                if !reasons.is_empty() {
+                    let list: Vec<String> =
+                        reasons.iter().map(|(k, n)| format!("{k}: {n}")).collect();
+                    let _ = writeln!(s, "Fallbacks: {}.\n", list.join("; "));
+                }
+                let _ = writeln!(
+                    s,
+                    "| parameter | nominal | fitted: mean (range) | std error (mean) | posterior/prior variance (mean) | seen in | RMS slice at −2, −1, +1, +2 prior widths (cm, mean) |"
+                );
+                let _ = writeln!(s, "|---|---|---|---|---|---|---|");
+                let params: Vec<structural::Parameter> = taken
+                    .first()
+                    .map(|f| f.parameters.iter().map(|p| p.parameter).collect())
+                    .unwrap_or_default();
+                for p in params {
+                    let reps: Vec<&structural::ParameterReport> = taken
+                        .iter()
+                        .filter_map(|f| f.parameters.iter().find(|x| x.parameter == p))
+                        .collect();
+                    let vals: Vec<f64> = reps.iter().map(|x| x.value).collect();
+                    let (lo, hi) =
+                        vals.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+                            (l.min(*v), h.max(*v))
+                        });
+                    let slice: Vec<String> = (0..4)
+                        .map(|i| format!("{:.1}", mean(reps.iter().map(|x| x.slice_cm[i]))))
+                        .collect();
+                    let _ = writeln!(
+                        s,
+                        "| {} ({}) | {:.4} | {:.4} ({:.4}–{:.4}) | {:.4} | {:.2} | {} of {} | {} |",
+                        p.name(),
+                        p.unit(),
+                        p.nominal(),
+                        mean(vals.iter().copied()),
+                        lo,
+                        hi,
+                        mean(reps.iter().map(|x| x.std_error)),
+                        mean(reps.iter().map(|x| x.variance_ratio)),
+                        reps.iter().filter(|x| x.seen).count(),
+                        reps.len(),
+                        slice.join(" / ")
+                    );
+                }
+                let sv: Vec<String> = (0..taken.first().map_or(0, |f| f.singular_values.len()))
+                    .map(|i| {
+                        let v =
+                            mean(taken.iter().filter_map(|f| f.singular_values.get(i).copied()));
+                        let d = taken
+                            .first()
+                            .and_then(|f| f.singular_directions.get(i))
+                            .map_or("", |p| p.name());
+                        format!("{v:.2} ({d})")
+                    })
+                    .collect();
+                let _ = writeln!(
+                    s,
+                    "\nSingular values of the data's Jacobian (cm per prior width, mean over fits; \
+                     in brackets the parameter the direction loads most on in the first fit): {}. \
+                     The prior's weight is {} cm per prior width: directions with singular values \
+                     below it are held by the prior, not by the throws.\n",
+                    sv.join(", "),
+                    c.ours.fit.prior_cm
+                );
+                let _ = writeln!(
+                    s,
+                    "Every real throw of the table before a round: the calibrated model misses by \
+                     {:.1} cm on average; corrected by the residual model (leave-one-out) by {:.1} cm.\n",
+                    mean(rounds.iter().map(|x| x.table_error_model_cm)),
+                    mean(rounds.iter().map(|x| x.table_error_corrected_cm)),
+                );
+            }
+            let executed: Vec<&Executed> = rounds.iter().flat_map(|x| x.executed.iter()).collect();
+            let mut by_purpose: BTreeMap<&'static str, (usize, Vec<f64>)> = BTreeMap::new();
+            for x in &executed {
+                let e = by_purpose.entry(purpose_name(x.purpose)).or_default();
+                e.0 += 1;
+                if let Some(r) = x.real_mm {
+                    e.1.push((r - x.predicted_mm).abs() / 10.0);
+                }
+            }
+            let list: Vec<String> = by_purpose
+                .iter()
+                .map(|(k, (n, errs))| {
+                    format!("{k} {n} (median error {:.1} cm)", quantile(errs.clone(), 0.5))
+                })
+                .collect();
+            let _ = writeln!(
+                s,
+                "Executed throws: mean |real − predicted| {:.1} cm (signed real − predicted {:+.1} \
+                 cm; nearer the calibration throws than the median {:.1} cm, farther {:.1} cm); by \
+                 purpose: {}. Simulated trials: {:.2} s a round on average.\n",
+                mean(rounds.iter().map(|x| x.prediction_error_cm)),
+                mean(rounds.iter().map(|x| x.prediction_bias_cm)),
+                mean(rounds.iter().map(|x| x.prediction_error_near_cm)),
+                mean(rounds.iter().map(|x| x.prediction_error_far_cm)),
+                list.join(", "),
+                mean(rounds.iter().map(|x| x.sim_seconds)),
+            );
+        }
     }
-    let last = evals.saturating_sub(1);
-    let paired: Vec<(Evaluation, Evaluation)> =
-        t.runs.iter().filter_map(|r| Some((*r.alone.get(last)?, *r.practice.get(last)?))).collect();
-    let n = paired.len();
-    // Ranges and longest throws are compared to the millimetre (ranges are multiples of the
-    // 10 mm grid from the same start), efforts to 0.1 %.
-    let tally = |better: &dyn Fn(&Evaluation, &Evaluation) -> Option<bool>| {
-        paired.iter().fold((0usize, 0usize), |(w, l), (a, p)| match better(a, p) {
-            Some(true) => (w + 1, l),
-            Some(false) => (w, l + 1),
-            None => (w, l),
-        })
-    };
-    let longer = |x: f64, y: f64| ((y - x).abs() >= 1.0).then_some(y > x);
-    let range = tally(&|a, p| longer(a.range_mm, p.range_mm));
-    let reach = tally(&|a, p| longer(a.longest_mm, p.longest_mm));
-    let effort = tally(&|a, p| {
-        ((p.medium_effort - a.medium_effort).abs() >= 1e-3 * a.medium_effort)
-            .then_some(p.medium_effort < a.medium_effort)
-    });
-    let d_range = mean(paired.iter().map(|(a, p)| p.range_mm - a.range_mm)) / 10.0;
-    let d_reach = mean(paired.iter().map(|(a, p)| p.longest_mm - a.longest_mm)) / 10.0;
-    let d_effort = mean(
-        paired.iter().map(|(a, p)| (p.medium_effort - a.medium_effort) / a.medium_effort * 100.0),
-    );
-    let over_rounds = |f: &dyn Fn(&Evaluation) -> f64| {
-        t.runs
-            .iter()
-            .map(|r| f(&r.practice[r.practice.len() - 1]) - f(&r.practice[0]))
-            .collect::<Vec<_>>()
-    };
-    let max_of = |v: Vec<f64>| v.into_iter().fold(f64::NEG_INFINITY, f64::max);
-    let max_range_gain = max_of(over_rounds(&|e| e.range_mm)) / 10.0;
-    let max_reach_gain = max_of(over_rounds(&|e| e.longest_mm)) / 10.0;
-    let max_saving = max_of(
-        t.runs
-            .iter()
-            .map(|r| {
-                let (p0, p1) = (&r.practice[0], &r.practice[r.practice.len() - 1]);
-                (p0.medium_effort - p1.medium_effort) / p0.medium_effort * 100.0
-            })
-            .collect(),
-    );
-    let _ = writeln!(
-        s,
-        "\nAfter all rounds, mental practice against reality alone (same real trials, paired by seed; \
-         better / worse / tied runs of {n}): learned range {d_range:+.1} cm on average ({} / {} / {}); \
-         longest real throw {d_reach:+.1} cm ({} / {} / {}); medium-distance effort {d_effort:+.1} % \
-         ({} / {} / {}). Over its rounds, the practice arm's executed throws gained at most \
-         {max_range_gain:.1} cm of learned range and {max_reach_gain:.1} cm of longest throw, and saved \
-         at most {max_saving:.0} % of the medium-distance effort (the paper: throws up to 8 cm farther, \
-         up to 40 % less effort at medium distances).\n",
-        range.0,
-        range.1,
-        n - range.0 - range.1,
-        reach.0,
-        reach.1,
-        n - reach.0 - reach.1,
-        effort.0,
-        effort.1,
-        n - effort.0 - effort.1,
-    );
-    let _ = writeln!(
-        s,
-        "**At an equal number of real trials, does mental practice beat GFI on reality alone?** \
-         By the learned range, {}; by the longest throw, {}; by the effort at medium distances, {}.\n",
-        verdict(range, n),
-        verdict(reach, n),
-        verdict(effort, n)
-    );
-    let sim_s = mean(rounds.iter().map(|r| r.sim_seconds));
-    let _ = writeln!(
-        s,
-        "Simulated trials: {} per round in {:.2} s on one core on average ({:.0} trials/s; the paper: \
-         2000 in about 45 minutes on a SPARC 10).\n",
-        c.sim_trials,
-        sim_s,
-        c.sim_trials as f64 / sim_s
-    );
     let _ = writeln!(s, "## Figures\n");
-    for (stem, what) in [
-        ("sim2real_range", "learned range against real trials"),
-        ("sim2real_effort", "medium-distance effort against real trials"),
-        ("sim2real_calibration", "the model's error before and after each calibration"),
-    ] {
+    for (stem, what) in figure_list(t) {
         let _ = writeln!(s, "- {what}: [`{stem}.svg`]({stem}.svg)\n\n  ![{what}]({stem}.png)");
     }
     let _ = writeln!(
@@ -1148,109 +1928,148 @@ pub fn markdown(t: &SimToReal, revision: &str, wall_seconds: f64) -> String {
     s
 }
 
+/// (file stem, caption) of every figure.
+fn figure_list(t: &SimToReal) -> Vec<(String, String)> {
+    let mut out = Vec::new();
+    for (q, r) in t.realities.iter().enumerate() {
+        let n = q + 1;
+        out.push((
+            format!("sim2real_range_{n}"),
+            format!("learned range against real trials, {}", r.reality),
+        ));
+        out.push((
+            format!("sim2real_effort_{n}"),
+            format!("medium-distance effort against real trials, {}", r.reality),
+        ));
+        out.push((
+            format!("sim2real_predictions_{n}"),
+            format!("predicted against real landing of the executed throws, {}", r.reality),
+        ));
+    }
+    out
+}
+
 /// The figures.
 pub fn write_plots(t: &SimToReal, dir: &std::path::Path) -> Result<(), ExperimentError> {
     for (stem, chart) in charts(t) {
-        crate::plots::render(&chart, dir, stem)?;
+        crate::plots::render(&chart, dir, &stem)?;
     }
     Ok(())
 }
 
-/// Every figure: (file stem, chart), in the order written.
-pub(crate) fn charts(t: &SimToReal) -> Vec<(&'static str, crate::plots::Chart)> {
-    use crate::plots::{Band, COLORS, Chart, Kind, Marker, Series, Style, XAxis};
+/// Every figure: (file stem, chart), in the order of [`figure_list`].
+pub(crate) fn charts(t: &SimToReal) -> Vec<(String, crate::plots::Chart)> {
+    use crate::plots::{Band, Chart, Kind, Marker, Series, Style, XAxis};
+    let c = &t.config;
+    let names = figure_list(t);
     let mut out = Vec::new();
-    let evals = t.runs.first().map_or(0, |r| r.alone.len());
-    let trials: Vec<f64> = (0..evals).map(|k| t.runs[0].alone[k].real_trials as f64).collect();
-    let arm = |practice: bool, f: &dyn Fn(&Evaluation) -> f64, unit: f64| -> Vec<(f64, Cell)> {
-        (0..evals).map(|k| (trials[k], cell_of(&t.runs, practice, k, |e| f(e) / unit))).collect()
-    };
-    for (stem, title, y_label, f, unit) in [
-        (
-            "sim2real_range",
-            "learned range against real trials",
-            "learned range (cm)",
-            (&|e: &Evaluation| e.range_mm) as &dyn Fn(&Evaluation) -> f64,
-            10.0,
-        ),
-        (
-            "sim2real_effort",
-            "medium-distance effort against real trials",
-            "mean best-entry effort, medium distances",
-            &|e: &Evaluation| e.medium_effort,
-            1.0,
-        ),
-    ] {
-        let mut bands = Vec::new();
+    for (q, r) in t.realities.iter().enumerate() {
+        let evals = r.runs.first().map_or(0, |x| x.alone.len());
+        let trials: Vec<f64> = (0..evals).map(|k| r.runs[0].alone[k].real_trials as f64).collect();
+        let arms: Vec<(String, Option<usize>)> =
+            std::iter::once(("reality alone".to_string(), None))
+                .chain(
+                    c.recipes
+                        .iter()
+                        .enumerate()
+                        .map(|(a, x)| (format!("practice, {}", x.name()), Some(a))),
+                )
+                .collect();
+        for (f, unit, y_label, which) in [
+            (
+                &(|e: &Evaluation| e.range_mm) as &dyn Fn(&Evaluation) -> f64,
+                10.0,
+                "learned range (cm)",
+                0,
+            ),
+            (&|e: &Evaluation| e.medium_effort, 1.0, "mean best-entry effort, medium distances", 1),
+        ] {
+            let mut bands = Vec::new();
+            let mut series = Vec::new();
+            for (i, (name, arm)) in arms.iter().enumerate() {
+                let pts: Vec<(f64, Cell)> = (0..evals)
+                    .map(|k| (trials[k], cell_of(&r.runs, *arm, k, |e| f(e) / unit)))
+                    .collect();
+                let style = Style::nth(i);
+                bands.push(Band {
+                    name: format!("{name}: middle half"),
+                    points: pts.iter().map(|(x, c)| (*x, c.q25, c.q75)).collect(),
+                    color: style.color,
+                });
+                series.push(Series {
+                    name: format!("{name} (mean of {})", r.runs.len()),
+                    points: pts.iter().map(|(x, c)| (*x, c.mean)).collect(),
+                    style,
+                    kind: Kind::Line,
+                });
+            }
+            let (stem, title) = names[3 * q + which].clone();
+            out.push((
+                stem,
+                Chart {
+                    title,
+                    x_label: "real trials, teachers included".into(),
+                    y_label: y_label.into(),
+                    x_axis: XAxis::Linear,
+                    bands,
+                    series,
+                },
+            ));
+        }
+        // Predicted against real landing of the executed throws: the model alone and, for
+        // ours, corrected by the residual model; the diagonal for reference.
         let mut series = Vec::new();
-        for (i, (name, practice)) in
-            [("reality alone", false), ("with mental practice", true)].into_iter().enumerate()
-        {
-            let pts = arm(practice, f, unit);
-            let style = Style::nth(i);
-            bands.push(Band {
-                name: format!("{name}: middle half"),
-                points: pts.iter().map(|(x, c)| (*x, c.q25, c.q75)).collect(),
-                color: style.color,
-            });
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for (a, recipe) in c.recipes.iter().enumerate() {
+            let xs: Vec<&Executed> = r
+                .runs
+                .iter()
+                .filter_map(|x| x.arms.get(a))
+                .flat_map(|x| x.rounds.iter())
+                .flat_map(|x| x.executed.iter())
+                .filter(|x| x.real_mm.is_some())
+                .collect();
+            let mut add = |name: String, pts: Vec<(f64, f64)>, i: usize| {
+                for (x, y) in &pts {
+                    lo = lo.min(x.min(*y));
+                    hi = hi.max(x.max(*y));
+                }
+                series.push(Series {
+                    name,
+                    points: pts,
+                    style: Style { marker: Marker::nth(i), ..Style::nth(i) },
+                    kind: Kind::Points,
+                });
+            };
+            let pts = |f: &dyn Fn(&Executed) -> f64| -> Vec<(f64, f64)> {
+                xs.iter().filter_map(|x| Some((f(x) / 10.0, x.real_mm? / 10.0))).collect()
+            };
+            add(format!("{}: model", recipe.name()), pts(&|x| x.model_mm), 2 * a);
+            if *recipe == Recipe::Ours {
+                add(format!("{}: corrected", recipe.name()), pts(&|x| x.predicted_mm), 2 * a + 1);
+            }
+        }
+        if lo.is_finite() {
             series.push(Series {
-                name: format!("{name} (mean of {})", t.runs.len()),
-                points: pts.iter().map(|(x, c)| (*x, c.mean)).collect(),
-                style,
+                name: "real = predicted".into(),
+                points: vec![(lo, lo), (hi, hi)],
+                style: Style { dashed: true, ..Style::nth(7) },
                 kind: Kind::Line,
             });
         }
-        let chart = Chart {
-            title: title.into(),
-            x_label: "real trials, teachers included".into(),
-            y_label: y_label.into(),
-            x_axis: XAxis::Linear,
-            bands,
-            series,
-        };
-        out.push((stem, chart));
+        let (stem, title) = names[3 * q + 2].clone();
+        out.push((
+            stem,
+            Chart {
+                title,
+                x_label: "predicted landing (cm)".into(),
+                y_label: "real landing (cm)".into(),
+                x_axis: XAxis::Linear,
+                bands: Vec::new(),
+                series,
+            },
+        ));
     }
-    // Calibration: the model's error before and after each calibration.
-    let cals: Vec<&Calibration> =
-        t.runs.iter().flat_map(|r| r.rounds.iter().map(|x| &x.calibration)).collect();
-    let at = |f: &dyn Fn(&Calibration) -> f64| -> Vec<(f64, f64)> {
-        cals.iter().enumerate().map(|(i, c)| ((i + 1) as f64, f(c))).collect()
-    };
-    let series = vec![
-        Series {
-            name: "calibration throws, before".into(),
-            points: at(&|c| c.error_before_cm),
-            style: Style { color: COLORS[0], dashed: false, marker: Marker::Circle },
-            kind: Kind::Points,
-        },
-        Series {
-            name: "calibration throws, after".into(),
-            points: at(&|c| c.error_after_cm),
-            style: Style { color: COLORS[0], dashed: false, marker: Marker::Cross },
-            kind: Kind::Points,
-        },
-        Series {
-            name: "held-out throws, before".into(),
-            points: at(&|c| c.held_out_before_cm),
-            style: Style { color: COLORS[1], dashed: false, marker: Marker::Square },
-            kind: Kind::Points,
-        },
-        Series {
-            name: "held-out throws, after".into(),
-            points: at(&|c| c.held_out_after_cm),
-            style: Style { color: COLORS[1], dashed: false, marker: Marker::Triangle },
-            kind: Kind::Points,
-        },
-    ];
-    let chart = Chart {
-        title: "the crude model's error on real throws, before and after calibration".into(),
-        x_label: "calibration (run by run, round by round)".into(),
-        y_label: "mean |model − real| (cm)".into(),
-        x_axis: XAxis::Integer,
-        bands: Vec::new(),
-        series,
-    };
-    out.push(("sim2real_calibration", chart));
     out
 }
 
@@ -1265,16 +2084,4 @@ pub fn write_outputs(
     out.write_json("results.json", t)?;
     write_plots(t, dir)?;
     out.write_text("report.md", &markdown(t, revision, wall_seconds))
-}
-
-/// The answer for one measure from (runs where practice did better, did worse) of `n`.
-fn verdict((better, worse): (usize, usize), n: usize) -> String {
-    let tied = n - better - worse;
-    if better * 2 > n {
-        format!("yes (better in {better} of {n} runs)")
-    } else if worse * 2 > n {
-        format!("no (reality alone better in {worse} of {n} runs)")
-    } else {
-        format!("not clearly (better in {better}, worse in {worse}, tied in {tied} of {n} runs)")
-    }
 }

@@ -317,9 +317,12 @@ enum Command {
         /// Output directory.
         #[arg(long, default_value = "target/sim-to-real")]
         out: PathBuf,
-        /// The real plant's program (default: gfi-reality beside this program).
+        /// A real plant: its program and arguments, split on whitespace (`--seed S --noise-mm
+        /// σ` are appended). Repeat for several realities; default: the two stand-ins,
+        /// gfi-reality beside this program on its own block and on another one
+        /// (`--clamp-stiffness 12 --clamp-damping 0.012`).
         #[arg(long)]
-        reality: Option<PathBuf>,
+        reality: Vec<String>,
         /// Worker threads; 0 or absent: one per core.
         #[arg(long, value_parser = count, allow_negative_numbers = true)]
         threads: Option<usize>,
@@ -1002,19 +1005,26 @@ fn run(command: Command) -> Result<(), Stop> {
             if print_config {
                 return say_config(&cfg);
             }
-            let reality = match reality {
-                Some(program) => sim2real::RealityCommand { program, args: Vec::new() },
-                None => sim2real::RealityCommand::beside_current_exe()?,
+            let realities = if reality.is_empty() {
+                sim2real::RealityCommand::stand_ins()?
+            } else {
+                reality
+                    .iter()
+                    .map(|r| sim2real::RealityCommand::parse(r))
+                    .collect::<Result<Vec<_>, _>>()?
             };
-            if !reality.program.is_file() {
-                return Err(Stop::Failed(format!(
-                    "no real plant at {} (build it: cargo build --release -p flex-reality, or pass --reality)",
-                    reality.program.display()
-                )));
+            for r in &realities {
+                if !r.program.is_file() {
+                    return Err(Stop::Failed(format!(
+                        "no real plant at {} (build it: cargo build --release -p flex-reality, or pass --reality)",
+                        r.program.display()
+                    )));
+                }
             }
             let _lock = prepare_out(&out, force, "gfi sim-to-real")?;
-            let (t, wall) = timed(threads, sim2real::job_count(&cfg), "runs", |progress| {
-                sim2real::run_with_progress(&cfg, &reality, progress)
+            let jobs = sim2real::job_count(&cfg, realities.len());
+            let (t, wall) = timed(threads, jobs, "runs", |progress| {
+                sim2real::run_with_progress(&cfg, &realities, progress)
             })?;
             sim2real::write_outputs(&t, &out, &revision, wall)?;
             say(&sim2real::markdown(&t, &revision, wall))?;
