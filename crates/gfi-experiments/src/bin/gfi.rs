@@ -304,7 +304,7 @@ enum Command {
     /// without mental practice on a calibrated crude model; writes results.json, report.md and
     /// the figures into the output directory and prints the report.
     SimToReal {
-        /// The quick variant (2 runs, 40 real trials, 2 rounds of 300 simulated trials); with
+        /// The quick variant (1 run per reality, 40 real trials, 2 rounds of 300 simulated trials); with
         /// --config, the file's settings at those counts.
         #[arg(long)]
         quick: bool,
