@@ -58,9 +58,10 @@ tasks:
                      may depend on the machine's speed; run it before every submission
   sim-to-real [--quick] [--runs N] [--out DIR] [--force]
                      the paper's §4.3: builds the gfi-reality plant and gfi in release, learns
-                     on the real-plant stand-in with and without mental practice on the calibrated
-                     crude model; writes DIR/results.json, report.md and figures
-                     (default target/sim-to-real)
+                     on the two real-plant stand-ins (and the MuJoCo reality when
+                     GFI_MUJOCO_PYTHON names its Python) with and without mental practice, the
+                     paper's recipe and ours; writes DIR/results.json (with the verdict per
+                     reality), report.md and figures (default target/sim-to-real)
   fuzz [--seconds N] [--target T]
                      libFuzzer on the learner-state decoder (fuzz/, cargo-fuzz on the nightly
                      toolchain; default 60 s, target decode_state); installs nothing: run
@@ -196,6 +197,16 @@ fn experiment(subcommand: &str, rest: &[String]) -> ExitCode {
         Ok(a) => a,
         Err(code) => return code,
     };
+    let mut args = args;
+    if subcommand == "sim-to-real"
+        && let Some(python) = std::env::var_os("GFI_MUJOCO_PYTHON")
+    {
+        // The project's MuJoCo reality beside the two stand-ins (realities/mujoco/README.md for
+        // its virtual environment).
+        let script = tidy::workspace_root().join("realities/mujoco/gfi_mujoco_reality.py");
+        args.push("--add-reality".into());
+        args.push(format!("{} {}", python.to_string_lossy(), script.display()));
+    }
     let ready = subcommand != "sim-to-real" || build_reality();
     if ready && run_gfi(&args, &out) { ExitCode::SUCCESS } else { ExitCode::FAILURE }
 }

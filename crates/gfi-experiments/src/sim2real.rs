@@ -1033,6 +1033,10 @@ fn held_out(b: &ActionBounds, throws: &[RealThrow], picks: &[usize], k: usize) -
 /// prediction mm).
 type Candidate = ([f64; ACTION_DIM], f64, f64, f64, f64);
 
+/// A throw chosen for execution: the candidate, why, and its action distance to the nearest
+/// calibration throw.
+type Chosen = (Candidate, Purpose, f64);
+
 /// The holes of the real table inside its range: goals on the 10 mm grid from `start` to its
 /// longest throw with no real landing within 10 mm.
 fn holes(throws: &[RealThrow], start: f64) -> Vec<f64> {
@@ -1187,7 +1191,7 @@ fn ours_round(
     stream_index: u64,
     band: [f64; 2],
     start: f64,
-) -> Result<(Round, Vec<(Candidate, Purpose, f64)>), ExperimentError> {
+) -> Result<(Round, Vec<Chosen>), ExperimentError> {
     let o = &cfg.ours;
     let b = practice.bounds().clone();
     let throws = real_throws(practice);
@@ -1269,7 +1273,7 @@ fn paper_round(
     practice: &Learner<1, ACTION_DIM>,
     stream_index: u64,
     band: [f64; 2],
-) -> Result<(Round, Vec<(Candidate, Purpose, f64)>), ExperimentError> {
+) -> Result<(Round, Vec<Chosen>), ExperimentError> {
     let (cal_set, held) =
         calibration_sets(practice, cfg.calibration_throws, cfg.calibration_choice);
     let calibration = calibrate(model, &cal_set, &held, cfg.fit_damping, cfg.prior_cm)?;

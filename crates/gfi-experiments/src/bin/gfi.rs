@@ -323,6 +323,10 @@ enum Command {
         /// (`--clamp-stiffness 12 --clamp-damping 0.012`).
         #[arg(long)]
         reality: Vec<String>,
+        /// A real plant added to the default stand-ins (same form as --reality; repeatable),
+        /// e.g. the MuJoCo reality: `--add-reality 'python realities/mujoco/gfi_mujoco_reality.py'`.
+        #[arg(long, conflicts_with = "reality")]
+        add_reality: Vec<String>,
         /// Worker threads; 0 or absent: one per core.
         #[arg(long, value_parser = count, allow_negative_numbers = true)]
         threads: Option<usize>,
@@ -975,6 +979,7 @@ fn run(command: Command) -> Result<(), Stop> {
             seed,
             out,
             reality,
+            add_reality,
             threads,
             revision,
             config,
@@ -1006,7 +1011,11 @@ fn run(command: Command) -> Result<(), Stop> {
                 return say_config(&cfg);
             }
             let realities = if reality.is_empty() {
-                sim2real::RealityCommand::stand_ins()?
+                let mut r = sim2real::RealityCommand::stand_ins()?;
+                for a in &add_reality {
+                    r.push(sim2real::RealityCommand::parse(a)?);
+                }
+                r
             } else {
                 reality
                     .iter()

@@ -163,9 +163,8 @@ impl ResidualModel {
             }
         };
         for (length, signal, noise) in grid {
-            if !(length > 0.0 && signal > 0.0 && noise > 0.0)
-                || !(length.is_finite() && signal.is_finite() && noise.is_finite())
-            {
+            let usable = [length, signal, noise].iter().all(|x| x.is_finite() && *x > 0.0);
+            if !usable {
                 continue;
             }
             let Some((ll, alpha, inverse)) = Self::solve(&d2, &y, n, length, signal, noise) else {
