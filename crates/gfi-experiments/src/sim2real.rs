@@ -2089,3 +2089,83 @@ pub fn write_outputs(
     write_plots(t, dir)?;
     out.write_text("report.md", &markdown(t, revision, wall_seconds))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A real learner whose table holds throws landing at `landings` (mm), effort 20 each.
+    fn real_table(landings: &[f64]) -> Learner<1, ACTION_DIM> {
+        let cfg = SimToRealConfig::quick();
+        let mut lc = LearnerConfig::new(
+            Method::Gfi(cfg.gfi.clone()),
+            Region::new(vec![1430.0], vec![6000.0]),
+            1,
+        );
+        lc.goal = cfg.goal.clone();
+        let bounds = ActionBounds::new(vec![-1.0; ACTION_DIM], vec![1.0; ACTION_DIM]).unwrap();
+        let mut l = Learner::<1, ACTION_DIM>::new(lc, bounds).unwrap();
+        for (i, d) in landings.iter().enumerate() {
+            let mut a = [0.0; ACTION_DIM];
+            a[0] = -0.9 + 0.01 * i as f64;
+            l.record_seed(a, Ok(Outcome { result: [*d], effort: 20.0 })).unwrap();
+        }
+        l
+    }
+
+    fn candidate(i: usize, predicted: f64, sigma: f64, effort: f64) -> Candidate {
+        let mut a = [0.0; ACTION_DIM];
+        a[1] = 0.001 * i as f64;
+        (a, predicted, sigma, effort, predicted)
+    }
+
+    #[test]
+    fn the_trust_rule_executes_untrusted_throws_only_as_exploration() {
+        // Real landings 1430–2000 mm every 10 mm but a hole at 1700; candidates: trusted ones
+        // every 5 mm from 1430 to 2300 mm (σ 5 cm), untrusted ones beyond (σ 50 cm).
+        let mut landings: Vec<f64> = (0..58).map(|k| 1430.0 + 10.0 * k as f64).collect();
+        landings.retain(|d| (d - 1700.0).abs() > 15.0);
+        let real = real_table(&landings);
+        let mut candidates = Vec::new();
+        for k in 0..175 {
+            candidates.push(candidate(k, 1430.0 + 5.0 * k as f64, 50.0, 10.0 + k as f64 * 0.01));
+        }
+        for k in 0..40 {
+            candidates.push(candidate(1000 + k, 2400.0 + 50.0 * k as f64, 500.0, 5.0));
+        }
+        let o = SimToRealConfig::full().ours;
+        let picked = pick_trusted(&real, &candidates, 25, [1600.0, 1800.0], 1430.0, &o).unwrap();
+        assert_eq!(picked.len(), 25);
+        let count = |p| picked.iter().filter(|(_, q)| *q == p).count();
+        // 20 % of 25: five exploration throws, all untrusted, nearest the frontier first.
+        assert_eq!(count(Purpose::Explore), 5);
+        let explored: Vec<f64> =
+            picked.iter().filter(|(_, p)| *p == Purpose::Explore).map(|(c, _)| c.1).collect();
+        assert_eq!(explored, vec![2400.0, 2450.0, 2500.0, 2550.0, 2600.0]);
+        // Everything else trusted; the range targets 2 cm apart from the longest real throw.
+        assert!(picked.iter().filter(|(_, p)| *p != Purpose::Explore).all(|(c, _)| c.2 <= 100.0));
+        let longest = real.table().extent(0);
+        let range: Vec<f64> =
+            picked.iter().filter(|(_, p)| *p == Purpose::Range).map(|(c, _)| c.1).collect();
+        assert_eq!(range.len(), 10);
+        for (j, d) in range.iter().enumerate() {
+            assert!((d - (longest + 20.0 * (j + 1) as f64)).abs() <= 10.0, "{range:?}");
+        }
+        // The hole at 1700 mm is filled by a trusted throw within 5 mm of it.
+        let holes: Vec<f64> =
+            picked.iter().filter(|(_, p)| *p == Purpose::Hole).map(|(c, _)| c.1).collect();
+        assert!(holes.iter().any(|d| (d - 1700.0).abs() <= 5.0), "{holes:?}");
+        // No command twice.
+        for (i, (a, _)) in picked.iter().enumerate() {
+            assert!(picked[..i].iter().all(|(b, _)| b.0 != a.0));
+        }
+    }
+
+    #[test]
+    fn the_real_tables_holes_are_the_uncovered_grid_goals() {
+        let throws: Vec<RealThrow> =
+            [1430.0, 1440.0, 1480.0, 1490.0].iter().map(|d| ([0.0; ACTION_DIM], *d)).collect();
+        // 1450 is within 10 mm of 1440; 1460 and 1470 are not within 10 mm of any landing.
+        assert_eq!(holes(&throws, 1430.0), vec![1460.0]);
+    }
+}
