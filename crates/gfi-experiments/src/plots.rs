@@ -1393,6 +1393,7 @@ pub(crate) mod tests {
             residual_fallback: None,
             table_error_model_cm: 20.0,
             table_error_corrected_cm: 5.0,
+            lookup_misses: 2,
             executed: vec![
                 executed(crate::sim2real::Purpose::Range),
                 executed(crate::sim2real::Purpose::Explore),

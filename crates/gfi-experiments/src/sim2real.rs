@@ -759,6 +759,9 @@ pub struct Round {
     pub table_error_model_cm: f64,
     /// With the residual model, leave-one-out (NaN without one).
     pub table_error_corrected_cm: f64,
+    /// Goals inside the real table's range whose operation-mode answer the corrected model
+    /// predicted to miss by more than 5 mm (ours only).
+    pub lookup_misses: usize,
     /// The executed throws.
     pub executed: Vec<Executed>,
     /// Mean |predicted − real| over the executed throws (cm).
@@ -1063,19 +1066,21 @@ fn holes(throws: &[RealThrow], start: f64) -> Vec<f64> {
 /// Our choice of the throws executed on reality (the stated rule, `docs/sim-to-real.md`):
 /// a share `explore_share` of the budget for exploration — the untrusted candidates (σ >
 /// `trust_cm`) predicted beyond the real table's longest throw, nearest it first, a range step
-/// apart; of the rest, trusted candidates only (σ ≤ `trust_cm`) — half for range: targets a
-/// range step apart from the real table's longest throw outwards, each by its trusted candidate
-/// of least effort within half a step of it; then the real table's holes (each hole once, by
-/// its trusted candidate of least effort within 5 mm); then medium-distance effort savings
-/// against the real table's best entry (largest saving first); whatever is left of the budget
-/// goes to the trusted candidates of longest prediction, then to any candidate, never the same
-/// command twice.
+/// apart; of the rest, trusted candidates only (σ ≤ `trust_cm`): up to half for the holes
+/// inside the range, lowest first — grid goals with no real landing within 1 cm and the
+/// `lookup_misses` (goals whose operation-mode answer the corrected model predicts to miss by
+/// more than 5 mm) — each by its trusted candidate of least penalty within 5 mm; then range
+/// targets a range step apart from the real table's longest throw outwards, each by its trusted
+/// candidate of least effort within half a step; then medium-distance effort savings against
+/// the real table's best entry (largest saving first); whatever is left goes to the trusted
+/// candidates of longest prediction, then to any candidate, never the same command twice.
 fn pick_trusted(
     real: &Learner<1, ACTION_DIM>,
     candidates: &[Candidate],
     count: usize,
     band: [f64; 2],
     start: f64,
+    lookup_misses: &[f64],
     o: &OursConfig,
 ) -> Result<Vec<(Candidate, Purpose)>, ExperimentError> {
     let penalty = Penalty::default();
@@ -1102,10 +1107,32 @@ fn pick_trusted(
         }
     }
     let trusted: Vec<&Candidate> = candidates.iter().filter(|c| c.2 <= trust).collect();
-    let range_quota = out.len() + (count - out.len()) / 2;
+    // The holes first, lowest first (the learned range ends at its first miss): the grid goals
+    // with no real landing within 1 cm and those whose operation-mode answer the corrected
+    // model predicts to miss; each by the trusted candidate of least penalty within 5 mm, so
+    // that the lookup takes it.
+    let mut hole_goals = holes(&real_throws(real), start);
+    hole_goals.extend_from_slice(lookup_misses);
+    hole_goals.sort_by(f64::total_cmp);
+    hole_goals.dedup();
+    let hole_quota = out.len() + (count - out.len()) / 2;
+    for g in hole_goals {
+        if out.len() >= hole_quota {
+            break;
+        }
+        let cost =
+            |c: &Candidate| penalty.effort_weight * c.3 + penalty.error_weight * (c.1 - g).abs();
+        let best = trusted
+            .iter()
+            .filter(|c| (c.1 - g).abs() <= 5.0 && !taken(&out, c))
+            .min_by(|x, y| cost(x).total_cmp(&cost(y)));
+        if let Some(c) = best {
+            out.push((**c, Purpose::Hole));
+        }
+    }
     let farthest = trusted.iter().map(|c| c.1).fold(f64::NEG_INFINITY, f64::max);
     let mut target = longest + step;
-    while out.len() < range_quota && target - 0.5 * step <= farthest {
+    while out.len() < count && target - 0.5 * step <= farthest {
         let best = trusted
             .iter()
             .filter(|c| (c.1 - target).abs() <= 0.5 * step && !taken(&out, c))
@@ -1114,19 +1141,6 @@ fn pick_trusted(
             out.push((**c, Purpose::Range));
         }
         target += step;
-    }
-    let real_set = real_throws(real);
-    for g in holes(&real_set, start) {
-        if out.len() >= count {
-            break;
-        }
-        let best = trusted
-            .iter()
-            .filter(|c| (c.1 - g).abs() <= 5.0 && !taken(&out, c))
-            .min_by(|x, y| x.3.total_cmp(&y.3));
-        if let Some(c) = best {
-            out.push((**c, Purpose::Hole));
-        }
     }
     let mut savings = Vec::new();
     for c in trusted.iter().filter(|c| c.1 >= band[0] && c.1 <= band[1]) {
@@ -1158,6 +1172,32 @@ fn pick_trusted(
         }
     }
     Ok(out)
+}
+
+/// The goals on the 10 mm grid from `start` to the real table's longest throw whose
+/// operation-mode answer (the bracketing lookup of [`table_range`]) `model` predicts to miss by
+/// more than 5 mm, or cannot answer.
+fn predicted_misses<P: Plant<1, ACTION_DIM>>(
+    real: &Learner<1, ACTION_DIM>,
+    model: &mut P,
+    start: f64,
+) -> Vec<f64> {
+    let bounds = real.bounds().clone();
+    let penalty = real.config().penalty;
+    let longest = real.table().extent(0);
+    let mut out = Vec::new();
+    let mut g = start;
+    while g <= longest {
+        let hit = query::bracketed_action(real.table(), &[g], &penalty, 32, &bounds)
+            .ok()
+            .and_then(|b| model.execute(&b.action).ok())
+            .is_some_and(|o| (o.result[0] - g).abs() <= 5.0);
+        if !hit {
+            out.push(g);
+        }
+        g += 10.0;
+    }
+    out
 }
 
 /// Our recipe's state carried from round to round.
@@ -1217,6 +1257,7 @@ fn ours_round(
     let residual =
         state.residual.as_ref().map(|m| ResidualSummary { points: m.len(), hyper: m.hyper() });
     let mut corrected = CorrectedPlant { model: plant, residual: state.residual.as_ref() };
+    let lookup_misses = predicted_misses(practice, &mut corrected, start);
     let mut sc = practice.config().clone();
     sc.stream_index = stream_index;
     let mut sim = Learner::<1, ACTION_DIM>::new(sc, corrected.bounds())?;
@@ -1240,7 +1281,7 @@ fn ours_round(
             Some((e.action, r[0], 10.0 * sigma, e.effort, r[0] - 10.0 * mu))
         })
         .collect();
-    let chosen = pick_trusted(practice, &candidates, cfg.executed, band, start, o)?;
+    let chosen = pick_trusted(practice, &candidates, cfg.executed, band, start, &lookup_misses, o)?;
     let with_distance = chosen
         .into_iter()
         .map(|(c, p)| {
@@ -1256,6 +1297,7 @@ fn ours_round(
         residual_fallback,
         table_error_model_cm,
         table_error_corrected_cm,
+        lookup_misses: lookup_misses.len(),
         executed: Vec::new(),
         prediction_error_cm: f64::NAN,
         prediction_bias_cm: f64::NAN,
@@ -1316,6 +1358,7 @@ fn paper_round(
         residual_fallback: None,
         table_error_model_cm,
         table_error_corrected_cm: f64::NAN,
+        lookup_misses: 0,
         executed: Vec::new(),
         prediction_error_cm: f64::NAN,
         prediction_bias_cm: f64::NAN,
@@ -1885,9 +1928,12 @@ pub fn markdown(t: &SimToReal, revision: &str, wall_seconds: f64) -> String {
                 let _ = writeln!(
                     s,
                     "Every real throw of the table before a round: the calibrated model misses by \
-                     {:.1} cm on average; corrected by the residual model (leave-one-out) by {:.1} cm.\n",
+                     {:.1} cm on average; corrected by the residual model (leave-one-out) by {:.1} cm. \
+                     Goals inside the range whose operation-mode answer the corrected model \
+                     predicted to miss: {:.1} a round on average.\n",
                     mean(rounds.iter().map(|x| x.table_error_model_cm)),
                     mean(rounds.iter().map(|x| x.table_error_corrected_cm)),
+                    mean(rounds.iter().map(|x| x.lookup_misses as f64)),
                 );
             }
             let executed: Vec<&Executed> = rounds.iter().flat_map(|x| x.executed.iter()).collect();
@@ -2134,7 +2180,9 @@ mod tests {
             candidates.push(candidate(1000 + k, 2400.0 + 50.0 * k as f64, 500.0, 5.0));
         }
         let o = SimToRealConfig::full().ours;
-        let picked = pick_trusted(&real, &candidates, 25, [1600.0, 1800.0], 1430.0, &o).unwrap();
+        // The corrected model predicts the lookup to miss at 1850 mm too.
+        let picked =
+            pick_trusted(&real, &candidates, 25, [1600.0, 1800.0], 1430.0, &[1850.0], &o).unwrap();
         assert_eq!(picked.len(), 25);
         let count = |p| picked.iter().filter(|(_, q)| *q == p).count();
         // 20 % of 25: five exploration throws, all untrusted, nearest the frontier first.
@@ -2147,14 +2195,18 @@ mod tests {
         let longest = real.table().extent(0);
         let range: Vec<f64> =
             picked.iter().filter(|(_, p)| *p == Purpose::Range).map(|(c, _)| c.1).collect();
-        assert_eq!(range.len(), 10);
+        // Holes first (1700 and 1850: two), then range targets up to the farthest trusted
+        // candidate (2300 mm): 15 of them; the last 3 throws go to effort.
+        assert_eq!(range.len(), 15);
+        assert_eq!(count(Purpose::Effort), 3);
         for (j, d) in range.iter().enumerate() {
             assert!((d - (longest + 20.0 * (j + 1) as f64)).abs() <= 10.0, "{range:?}");
         }
         // The hole at 1700 mm is filled by a trusted throw within 5 mm of it.
         let holes: Vec<f64> =
             picked.iter().filter(|(_, p)| *p == Purpose::Hole).map(|(c, _)| c.1).collect();
-        assert!(holes.iter().any(|d| (d - 1700.0).abs() <= 5.0), "{holes:?}");
+        assert_eq!(holes.len(), 2, "{holes:?}");
+        assert!((holes[0] - 1700.0).abs() <= 5.0 && (holes[1] - 1850.0).abs() <= 5.0, "{holes:?}");
         // No command twice.
         for (i, (a, _)) in picked.iter().enumerate() {
             assert!(picked[..i].iter().all(|(b, _)| b.0 != a.0));
