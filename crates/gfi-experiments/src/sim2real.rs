@@ -2209,7 +2209,9 @@ mod tests {
         assert!((holes[0] - 1700.0).abs() <= 5.0 && (holes[1] - 1850.0).abs() <= 5.0, "{holes:?}");
         // No command twice.
         for (i, (a, _)) in picked.iter().enumerate() {
-            assert!(picked[..i].iter().all(|(b, _)| b.0 != a.0));
+            assert!(
+                picked[..i].iter().all(|(b, _)| b.0.map(f64::to_bits) != a.0.map(f64::to_bits))
+            );
         }
     }
 
