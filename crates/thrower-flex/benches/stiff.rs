@@ -3,7 +3,9 @@
 //! - one whip throw (the forward–back–forward command of `throw.rs`) and one ramp at 0.6 of
 //!   the limits, variant C2k, by the explicit Dormand–Prince at N = 3 (variant P, the paper's
 //!   model), 6 and 12 (its stiffness test off: at N = 12 it would stop) and by Radau IIA at
-//!   N = 6, 12, 16, 32, 64 at the converged preset's tolerance;
+//!   N = 6, 12, 16, 32, 64 at the converged preset's tolerance, with the chain's analytic
+//!   Jacobian (the default) and, beside it in the same run, with Hairer's finite differences
+//!   (rows `Radau5fd_…`);
 //! - the same whip thrown by the project's MuJoCo reality (`realities/mujoco/`, 16 segments)
 //!   through the plant protocol, when `GFI_MUJOCO_PYTHON` names a Python with its requirements
 //!   (for example `/tmp/mjvenv/bin/python`); skipped with a note otherwise.
@@ -19,7 +21,7 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use gfi_ode::StiffnessMode;
-use thrower_flex::{ACTION_DIM, AnyFlexThrower, FlexConfig, Integrator, Variant};
+use thrower_flex::{ACTION_DIM, AnyFlexThrower, FlexConfig, Integrator, JacobianKind, Variant};
 
 fn limits() -> [f64; 2] {
     FlexConfig::default().velocity_limits
@@ -36,8 +38,9 @@ fn ramp() -> [f64; ACTION_DIM] {
     std::array::from_fn(|i| 0.6 * v[i / 6] * ((i % 6) + 1) as f64 / 6.0)
 }
 
-fn model(n: usize, variant: Variant, integrator: Integrator) -> AnyFlexThrower {
+fn model(n: usize, variant: Variant, integrator: Integrator, jac: JacobianKind) -> AnyFlexThrower {
     let mut c = FlexConfig::converged();
+    c.jacobian = jac;
     c.stick.segments = n;
     c.stick.variant = variant;
     c.integrator = integrator;
@@ -50,23 +53,27 @@ fn model(n: usize, variant: Variant, integrator: Integrator) -> AnyFlexThrower {
 }
 
 fn bench_models(c: &mut Criterion) {
-    let cases = [
-        (3, Variant::P, Integrator::Dopri5),
-        (6, Variant::C2k, Integrator::Dopri5),
-        (12, Variant::C2k, Integrator::Dopri5),
-        (6, Variant::C2k, Integrator::Radau5),
-        (12, Variant::C2k, Integrator::Radau5),
-        (16, Variant::C2k, Integrator::Radau5),
-        (32, Variant::C2k, Integrator::Radau5),
-        (64, Variant::C2k, Integrator::Radau5),
+    let (an, fd) = (JacobianKind::Analytic, JacobianKind::FiniteDifference);
+    let mut cases = vec![
+        (3, Variant::P, Integrator::Dopri5, an),
+        (6, Variant::C2k, Integrator::Dopri5, an),
+        (12, Variant::C2k, Integrator::Dopri5, an),
     ];
+    for n in [6, 12, 16, 32, 64] {
+        cases.push((n, Variant::C2k, Integrator::Radau5, an));
+        cases.push((n, Variant::C2k, Integrator::Radau5, fd));
+    }
     for (label, a) in [("whip", whip()), ("ramp", ramp())] {
         let mut g = c.benchmark_group(format!("stiff_{label}"));
-        for (n, variant, integrator) in cases {
-            let mut t = model(n, variant, integrator);
+        for &(n, variant, integrator, jac) in &cases {
+            let name = match (integrator, jac) {
+                (Integrator::Radau5, JacobianKind::FiniteDifference) => "Radau5fd".to_string(),
+                _ => format!("{integrator:?}"),
+            };
+            let mut t = model(n, variant, integrator, jac);
             let r = t.throw(&a).expect("the bench commands land");
             eprintln!(
-                "{label} N = {n} {variant:?} {integrator:?}: {:.1} mm, {} rhs, {} steps, {} Jacobians, {} LU",
+                "{label} N = {n} {variant:?} {name}: {:.4} mm, {} rhs, {} steps, {} Jacobians, {} LU",
                 r.landing_mm,
                 r.stats.rhs_evals,
                 r.stats.accepted + r.stats.rejected,
@@ -76,7 +83,7 @@ fn bench_models(c: &mut Criterion) {
             if n >= 32 {
                 g.sample_size(10);
             }
-            g.bench_function(format!("{integrator:?}_n{n}_{variant:?}"), |b| {
+            g.bench_function(format!("{name}_n{n}_{variant:?}"), |b| {
                 b.iter(|| t.throw(black_box(&a)).unwrap())
             });
         }

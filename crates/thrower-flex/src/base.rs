@@ -58,7 +58,7 @@ impl BaseState {
         }
     }
 
-    fn nan() -> Self {
+    pub(crate) fn nan() -> Self {
         let n = f64::NAN;
         Self {
             r: [n; 2],

@@ -1095,6 +1095,175 @@ impl<const N: usize> Chain<N> {
         e
     }
 
+    /// Whether [`Chain::jacobian`] covers the ball mode `attached` stands for: the flying ball
+    /// and the point ball seated at the tip (the paper's flat face); a ball seated off the tip
+    /// ([`Chain::with_ball_offset`] > 0) is not covered (its integrator falls back to finite
+    /// differences).
+    pub fn has_analytic_jacobian(&self, attached: bool) -> bool {
+        !attached || self.offset == 0.0
+    }
+
+    /// The Jacobian ∂ẏ/∂y of [`Chain::rhs`] at `y` (ours), written column-major into `jac`
+    /// (n×n with n = [`Chain::state_dim`], entry (i, k) at `k * n + i`, state order as the
+    /// integrator sees it: the free angles, then the free rates). The upper rows are
+    /// ∂Θ̇/∂(Θ, Φ) = (0 I); the lower rows are ∂Φ̇/∂(Θ, Φ) = −A⁻¹ ∂r/∂(Θ, Φ), the derivative of
+    /// the inverse dynamics r(Θ, Φ, Θ̈) = A(Θ) Θ̈ − b(Θ, Φ, t) at Θ̈ = Φ̇(Θ, Φ):
+    ///
+    /// ∂r_j/∂θ_k = h²a_jk (sin(θ_j − θ_k) θ̈_k − cos(θ_j − θ_k) θ̇_k²) (k ≠ j),
+    /// ∂r_j/∂θ_j = −Σ_{k≠j} (the same) + h s_j e(θ_j)·G, ∂r_j/∂θ̇_k = 2h²a_jk sin(θ_j − θ_k) θ̇_k,
+    ///
+    /// plus the springs' and dampers' tridiagonal k(κ_j + 1, −κ_j, −1), c(…), with A⁻¹ applied
+    /// column by column through the articulated-body recursion (O(N) a column, O(N²) in all,
+    /// against 2(N − F) right-hand sides of O(N) for finite differences). Returns `false`
+    /// (leaving `jac` unspecified) when the mode is not covered
+    /// ([`Chain::has_analytic_jacobian`]), `jac` is shorter than n², or the mass matrix is not
+    /// positive definite at `y`.
+    pub fn jacobian(
+        &self,
+        base: &BaseState,
+        y: &ChainState<N>,
+        attached: bool,
+        jac: &mut [f64],
+    ) -> bool {
+        let first = self.first;
+        let m = N - first;
+        let n = 2 * m;
+        if !self.has_analytic_jacobian(attached) || jac.len() < n * n {
+            return false;
+        }
+        let (th, om) = y.full(base);
+        let (cs, sn) = self.trig(base, &th);
+        let e = self.evaluate_full(base, &th, &om, &cs, &sn, self.attached_mode(attached));
+        if !e.ok {
+            return false;
+        }
+        let acc = e.acc;
+        let w = usize::from(attached);
+        let (ah2, hs) = (&self.ah2[w], &self.hs[w]);
+        let gx = -base.a[0];
+        let gy = -self.g - base.a[1];
+        let jac = &mut jac[..n * n];
+        jac.fill(0.0);
+        for i in 0..m {
+            jac[(m + i) * n + i] = 1.0;
+        }
+        // −∂r/∂(Θ, Φ) into the lower rows: row m + (j − F), columns (k − F) and m + (k − F).
+        let row = |j: usize| m + j - first;
+        for j in first..N {
+            let r = row(j);
+            let mut diag = hs[j] * (sn[j] * gy + cs[j] * gx);
+            for k in 0..N {
+                if k == j {
+                    continue;
+                }
+                let c_jk = cs[j] * cs[k] + sn[j] * sn[k];
+                let s_jk = sn[j] * cs[k] - cs[j] * sn[k];
+                let a = ah2[(j, k)];
+                let t = a * (s_jk * acc[k] - c_jk * (om[k] * om[k]));
+                diag -= t;
+                if k >= first {
+                    jac[(k - first) * n + r] = -t;
+                    jac[(m + k - first) * n + r] = -2.0 * a * s_jk * om[k];
+                }
+            }
+            let kap = if j == 0 { self.kappa1 } else { 1.0 };
+            let next = if j + 1 < N { 1.0 } else { 0.0 };
+            let mut damp = self.c * (kap + next);
+            if j == 0 {
+                damp += self.cb;
+            }
+            jac[(j - first) * n + r] = -(diag + self.k * (kap + next));
+            jac[(m + j - first) * n + r] -= damp;
+            if j > first {
+                jac[(j - 1 - first) * n + r] += self.k * kap;
+                jac[(m + j - 1 - first) * n + r] += self.c * kap;
+            }
+            if j + 1 < N {
+                jac[(j + 1 - first) * n + r] += self.k;
+                jac[(m + j + 1 - first) * n + r] += self.c;
+            }
+        }
+        self.apply_inverse_mass(&cs, &sn, attached, jac, n)
+    }
+
+    /// Overwrites every column τ of the lower rows of the column-major n×n `jac` (rows
+    /// m..n, m = N − F, one per free segment) with A⁻¹τ, the accelerations a generalized force
+    /// τ gives the chain at rest without gravity: the articulated-body recursion of
+    /// [`Chain::accelerations_recursive`] with Θ̇ = 0 and G = 0, its articulated inertias
+    /// computed once for all columns. Returns `false` when a pivot D is not positive.
+    fn apply_inverse_mass(
+        &self,
+        cs: &[f64; N],
+        sn: &[f64; N],
+        attached: bool,
+        jac: &mut [f64],
+        n: usize,
+    ) -> bool {
+        let first = self.first;
+        let m = N - first;
+        let h = self.h;
+        let mut vx = [0.0; N];
+        let mut vy = [0.0; N];
+        let mut inv_d = [0.0; N];
+        let (mut ixx, mut ixy, mut iyy) =
+            if attached { (self.ball, 0.0, self.ball) } else { (0.0, 0.0, 0.0) };
+        for j in (first..N).rev() {
+            let b = self.body[j];
+            let (px, py) = (-sn[j], cs[j]);
+            let (ipx, ipy) = (ixx * px + ixy * py, ixy * px + iyy * py);
+            let mc = b.m * b.c;
+            let d = b.ic + mc * b.c + h * h * (px * ipx + py * ipy);
+            if !(d > 0.0 && d.is_finite()) {
+                return false;
+            }
+            let v = (mc * px + h * ipx, mc * py + h * ipy);
+            let inv = 1.0 / d;
+            ixx = b.m + ixx - v.0 * v.0 * inv;
+            ixy -= v.0 * v.1 * inv;
+            iyy = b.m + iyy - v.1 * v.1 * inv;
+            vx[j] = v.0;
+            vy[j] = v.1;
+            inv_d[j] = inv;
+        }
+        // Tip to clamp: u_j = τ_j − h e⊥_j·f̂, f̂ ← f̂ + v_j u_j/D_j (f̂ = 0 beyond the tip);
+        // clamp to tip: θ̈_j = (u_j − v_j·a)/D_j, a ← a + h θ̈_j e⊥_j (a = 0 at the first
+        // free joint). All columns advance together, segment by segment.
+        // In chunks of columns (all of them up to N = 64).
+        const COLS: usize = 2 * crate::dynamic::MAX_SEGMENTS;
+        let mut fx = [0.0; COLS];
+        let mut fy = [0.0; COLS];
+        for start in (0..n).step_by(COLS) {
+            let cols = start..n.min(start + COLS);
+            fx.fill(0.0);
+            fy.fill(0.0);
+            for j in (first..N).rev() {
+                let r = m + j - first;
+                let (px, py) = (-sn[j], cs[j]);
+                for (i, c) in cols.clone().enumerate() {
+                    let u = jac[c * n + r] - h * (px * fx[i] + py * fy[i]);
+                    jac[c * n + r] = u;
+                    let k = u * inv_d[j];
+                    fx[i] += vx[j] * k;
+                    fy[i] += vy[j] * k;
+                }
+            }
+            let (ax, ay) = (&mut fx, &mut fy);
+            ax.fill(0.0);
+            ay.fill(0.0);
+            for j in first..N {
+                let r = m + j - first;
+                let (px, py) = (-sn[j], cs[j]);
+                for (i, c) in cols.clone().enumerate() {
+                    let alpha = (jac[c * n + r] - (vx[j] * ax[i] + vy[j] * ay[i])) * inv_d[j];
+                    jac[c * n + r] = alpha;
+                    ax[i] += h * px * alpha;
+                    ay[i] += h * py * alpha;
+                }
+            }
+        }
+        true
+    }
+
     /// The ball's centre r_N + ζ n (m) and velocity ṙ_N + ζ̇ n − σζθ̇_N e_N (m/s) for the
     /// ball at ζ with rate ζ̇ on the cup axis (ζ = ζ̇ = 0: the tip's, bit for bit).
     pub fn ball_point(

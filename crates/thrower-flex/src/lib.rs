@@ -55,6 +55,6 @@ pub use params::{
 };
 pub use throw::{
     ACTION_DIM, CONVERGED_SEGMENTS, EVENT_LOG, EventKind, EventLog, FlexConfig, FlexThrower,
-    HeldFrame, Integrator, STEPS, ShapeFrame, ThrowEvent, ThrowReport, ThrowStats,
+    HeldFrame, Integrator, JacobianKind, STEPS, ShapeFrame, ThrowEvent, ThrowReport, ThrowStats,
     ballistic_landing, ballistic_landing_at,
 };

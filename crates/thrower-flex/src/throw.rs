@@ -34,8 +34,8 @@
 use std::cell::Cell;
 
 use gfi_ode::{
-    Control, Direction, Dopri5, Dopri5Options, EventAction, EventFunctions, EventLocator, Observer,
-    Radau5, Radau5Options, SecondOrder, Step, StiffnessMode,
+    Control, Direction, Dopri5, Dopri5Options, EventAction, EventFunctions, EventLocator,
+    JacobianMut, Observer, Radau5, Radau5Options, SecondOrder, Step, StiffSystem, StiffnessMode,
 };
 use puma_rccl::{
     Arm, Interpolation, JointLimits, LimitPolicy, PUMA_VELOCITY_LIMITS, VelocitySchedule, puma760,
@@ -100,6 +100,11 @@ pub struct FlexConfig {
     /// Which integrator throws the stick: Dormand–Prince (the default, the paper's kind of
     /// method, fastest for small N) or Radau IIA (stiff, for large N; see [`Integrator`]).
     pub integrator: Integrator,
+    /// How [`Integrator::Radau5`] gets the Jacobian of the stick's equations of motion: the
+    /// analytic one of [`Chain::jacobian`] (the default) or Hairer's finite differences (the
+    /// ball sliding in a cup with walls, or seated off the tip, always uses finite differences).
+    /// Dormand–Prince ignores it.
+    pub jacobian: JacobianKind,
     /// Stop integrating the stick once the ball can provably not be recaptured: the arm is at
     /// rest and the ball is more than L + R_cup + max(d, r_b) ahead of the clamp, moving away (the chain
     /// reaches no farther than L from the clamp). Exact: the landing is the same (on by
@@ -128,6 +133,7 @@ impl Default for FlexConfig {
             max_steps: 100_000,
             stiffness: StiffnessMode::Stop,
             integrator: Integrator::Dopri5,
+            jacobian: JacobianKind::Analytic,
             stop_when_clear: true,
         }
     }
@@ -255,6 +261,45 @@ pub enum Integrator {
     Radau5,
 }
 
+/// Where [`Integrator::Radau5`] takes the Jacobian of the stick's equations of motion from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum JacobianKind {
+    /// [`Chain::jacobian`]: the derivative of the inverse dynamics through the articulated-body
+    /// recursion, O(N²) per Jacobian (ours; for the flying ball and the point ball seated at the
+    /// tip, else finite differences).
+    #[default]
+    Analytic,
+    /// Hairer's forward differences: 2(N − F) right-hand sides of O(N) per Jacobian, as
+    /// `radau5.f` computes them.
+    FiniteDifference,
+}
+
+/// The stick's equations of motion for one phase as gfi-ode's [`StiffSystem`]: the
+/// right-hand side `rhs` and, when `analytic` and the chain covers the ball mode,
+/// [`Chain::jacobian`] (else Radau5's finite differences).
+struct ChainSystem<'a, const N: usize, B, R> {
+    rhs: R,
+    chain: &'a Chain<N>,
+    base: &'a B,
+    attached: bool,
+    analytic: bool,
+}
+
+impl<const N: usize, const F: usize, B, R> StiffSystem<Free<N, F>> for ChainSystem<'_, N, B, R>
+where
+    B: BaseMotion,
+    R: FnMut(f64, &Free<N, F>, &mut Free<N, F>),
+{
+    #[inline(always)]
+    fn rhs(&mut self, t: f64, y: &Free<N, F>, dydt: &mut Free<N, F>) {
+        (self.rhs)(t, y, dydt)
+    }
+    fn jacobian(&mut self, t: f64, y: &Free<N, F>, jac: &mut JacobianMut<'_>) -> bool {
+        self.analytic
+            && self.chain.jacobian(&self.base.state(t), &y.0, self.attached, jac.as_mut_slice())
+    }
+}
+
 /// Where one integration phase ended.
 struct PhaseOut {
     t: f64,
@@ -280,14 +325,15 @@ fn solve_phase<S, Sys, O>(
 ) -> Result<PhaseOut, FlexError>
 where
     S: gfi_ode::MatrixState,
-    Sys: FnMut(f64, &S, &mut S),
+    Sys: StiffSystem<S>,
     O: Observer<S>,
 {
     let fail = |source| FlexError::Integration { phase, t, source };
     match config.integrator {
         Integrator::Dopri5 => {
             let mut solver = Dopri5::new(config.dopri_options(h_next), y).map_err(fail)?;
-            let out = solver.solve(system, t, y, t_end, observer).map_err(fail)?;
+            let mut rhs = |tt: f64, yy: &S, dy: &mut S| system.rhs(tt, yy, dy);
+            let out = solver.solve(&mut rhs, t, y, t_end, observer).map_err(fail)?;
             add_stats(stats, &out.stats);
             Ok(PhaseOut { t: out.t, reached_end: out.reached_end, h_next: out.stats.h_next })
         }
@@ -544,6 +590,41 @@ impl<const N: usize> Cache<N> {
     fn hit(&self, t: f64, y: &ChainState<N>) -> Option<LastEval<N>> {
         use gfi_ode::State;
         self.0.get().filter(|e| e.t == t && e.y.as_slice() == y.as_slice())
+    }
+}
+
+/// The clamp's states at the last [`ClampCache::SLOTS`] times a right-hand side asked for:
+/// Dormand–Prince's last two stages share their time, and Radau5's three stages cycle through
+/// the same three times in every Newton iteration (a one-entry cache missed on every call).
+/// [`BaseMotion::state`] is a pure function of t, so a hit gives the same bits.
+#[derive(Debug, Clone, Copy)]
+struct ClampCache {
+    t: [f64; ClampCache::SLOTS],
+    state: [BaseState; ClampCache::SLOTS],
+    next: usize,
+}
+
+impl ClampCache {
+    /// Radau5's three stage times and the step's end (its error estimate, the next step).
+    const SLOTS: usize = 4;
+
+    fn new() -> Self {
+        Self { t: [f64::NAN; Self::SLOTS], state: [BaseState::nan(); Self::SLOTS], next: 0 }
+    }
+
+    #[inline(always)]
+    fn state<B: BaseMotion>(&mut self, base: &B, t: f64) -> BaseState {
+        for i in 0..Self::SLOTS {
+            if self.t[i] == t {
+                return self.state[i];
+            }
+        }
+        let s = base.state(t);
+        let i = self.next;
+        self.t[i] = t;
+        self.state[i] = s;
+        self.next = (i + 1) % Self::SLOTS;
+        s
     }
 }
 
@@ -1270,9 +1351,12 @@ fn held<const N: usize, const F: usize, B: BaseMotion>(
     };
     let mut y = y0;
     if t1 > t0 {
-        let mut system = |tt: f64, yy: &Free<N, F>, dy: &mut Free<N, F>| {
-            chain.rhs(&base.state(tt), &yy.0, &mut dy.0, true);
+        let mut clamp = ClampCache::new();
+        let rhs = |tt: f64, yy: &Free<N, F>, dy: &mut Free<N, F>| {
+            chain.rhs(&clamp.state(base, tt), &yy.0, &mut dy.0, true);
         };
+        let analytic = config.jacobian == JacobianKind::Analytic;
+        let mut system = ChainSystem { rhs, chain, base, attached: true, analytic };
         let mut stats = ThrowStats::default();
         solve_phase(
             config,
@@ -1379,6 +1463,7 @@ fn simulate_with<const N: usize, const F: usize, B: BaseMotion>(
     let level = cup.entry_level();
     let mut sliding: Option<(f64, f64)> = None;
     let reach = chain.spec().stick.length + cup.radius + level;
+    let analytic = config.jacobian == JacobianKind::Analytic;
     let rest_from = match (config.stop_when_clear, base.at_rest_from()) {
         (true, Some(t)) => t,
         _ => f64::INFINITY,
@@ -1393,12 +1478,9 @@ fn simulate_with<const N: usize, const F: usize, B: BaseMotion>(
                 // It enters at the rim moving outwards: it leaves again at once.
                 SlideEnd::OverRim
             } else {
-                let mut last = (f64::NAN, base.state(t));
+                let mut clamp = ClampCache::new();
                 let mut system = |tt: f64, yy: &Slide<N, F>, dy: &mut Slide<N, F>| {
-                    if tt != last.0 {
-                        last = (tt, base.state(tt));
-                    }
-                    chain.rhs_sliding(&last.1, &yy.0, &mut dy.0);
+                    chain.rhs_sliding(&clamp.state(base, tt), &yy.0, &mut dy.0);
                 };
                 let events_fn = SlideEvents {
                     offset,
@@ -1484,13 +1566,9 @@ fn simulate_with<const N: usize, const F: usize, B: BaseMotion>(
             let fn_now = chain.evaluate(&base.state(t), &y.0, true).normal_force;
             stats.event_evals += 1;
             if fn_now > 0.0 {
-                let mut last = (f64::NAN, base.state(t));
-                let mut system = |tt: f64, yy: &Free<N, F>, dy: &mut Free<N, F>| {
-                    // Stages 6 and 7 of a step share their time: one clamp evaluation for both.
-                    if tt != last.0 {
-                        last = (tt, base.state(tt));
-                    }
-                    let b = last.1;
+                let mut clamp = ClampCache::new();
+                let rhs = |tt: f64, yy: &Free<N, F>, dy: &mut Free<N, F>| {
+                    let b = clamp.state(base, tt);
                     let e = chain.rhs(&b, &yy.0, &mut dy.0, true);
                     cache.0.set(Some(LastEval {
                         t: tt,
@@ -1501,6 +1579,7 @@ fn simulate_with<const N: usize, const F: usize, B: BaseMotion>(
                         sin: e.sin,
                     }));
                 };
+                let mut system = ChainSystem { rhs, chain, base, attached: true, analytic };
                 let events_fn = ReleaseEvent { chain, base, cache: &cache, evals: 0 };
                 let locator =
                     EventLocator::new(events_fn, [Direction::Falling], config.event_tolerance, &y)
@@ -1584,12 +1663,9 @@ fn simulate_with<const N: usize, const F: usize, B: BaseMotion>(
         let mut recaptured = false;
         let mut clear = false;
         if stop > t {
-            let mut last = (f64::NAN, base.state(t));
-            let mut system = |tt: f64, yy: &Free<N, F>, dy: &mut Free<N, F>| {
-                if tt != last.0 {
-                    last = (tt, base.state(tt));
-                }
-                let b = last.1;
+            let mut clamp = ClampCache::new();
+            let rhs = |tt: f64, yy: &Free<N, F>, dy: &mut Free<N, F>| {
+                let b = clamp.state(base, tt);
                 let e = chain.rhs(&b, &yy.0, &mut dy.0, false);
                 cache.0.set(Some(LastEval {
                     t: tt,
@@ -1600,6 +1676,7 @@ fn simulate_with<const N: usize, const F: usize, B: BaseMotion>(
                     sin: e.sin,
                 }));
             };
+            let mut system = ChainSystem { rhs, chain, base, attached: false, analytic };
             let tracker = Tracker {
                 chain,
                 base,

@@ -11,8 +11,8 @@ use gfi_ode::{Control, Dopri5, Dopri5Options, Observer, Step, StiffnessMode};
 use thrower_flex::{
     ACTION_DIM, AnyFlexThrower, BallMode, BaseMotion, BaseState, Chain, ChainSpec, ChainState,
     Clamp, CupFace, CupParams, Dissipation, EventKind, FixedBase, FlexConfig, FlexError,
-    FlexThrower, Integrator, MassModel, RecaptureRule, SlideState, StickParams, ThrowReport,
-    Variant,
+    FlexThrower, Integrator, JacobianKind, MassModel, RecaptureRule, SlideState, StickParams,
+    ThrowReport, Variant,
 };
 
 fn limits() -> [f64; 2] {
@@ -74,6 +74,10 @@ fn configs() -> Vec<FlexConfig> {
 type Bits = (usize, usize, Option<(u64, u64, u32, u32)>);
 const FLAT_FACE_BITS: &[Bits] = &include!("cup_walls_bits.in");
 
+/// The bits of fd084c4 were made with Radau5's finite-difference Jacobian (the only one then):
+/// the converged preset keeps them on that path ([`JacobianKind::FiniteDifference`]); with the
+/// analytic Jacobian, its default since, the same throws land within 0.05 mm of them (the
+/// Jacobian only steers the simplified Newton iteration) with the same events.
 #[test]
 fn depth_zero_is_the_flat_face_bit_for_bit() {
     let cmds = commands();
@@ -81,6 +85,9 @@ fn depth_zero_is_the_flat_face_bit_for_bit() {
     for (ci, c) in configs().into_iter().enumerate() {
         // Written out: the flat face is depth 0 with a point ball.
         let c = FlexConfig { cup: CupParams { depth: 0.0, ball_radius: 0.0, ..c.cup }, ..c };
+        let stiff = c.integrator == Integrator::Radau5;
+        let mut analytic = stiff.then(|| AnyFlexThrower::new(c.clone()).unwrap());
+        let c = FlexConfig { jacobian: JacobianKind::FiniteDifference, ..c };
         let mut t = AnyFlexThrower::new(c).unwrap();
         for (k, a) in cmds.iter().enumerate() {
             let want = FLAT_FACE_BITS.iter().find(|b| b.0 == ci && b.1 == k).unwrap().2;
@@ -89,6 +96,22 @@ fn depth_zero_is_the_flat_face_bit_for_bit() {
                 (r.landing_mm.to_bits(), r.final_release_time.to_bits(), r.releases, r.recaptures)
             });
             assert_eq!(got, want, "config {ci}, command {k}");
+            if let Some(an) = analytic.as_mut() {
+                let got = an.throw(a).ok();
+                match (got, want) {
+                    (None, None) => {}
+                    (Some(r), Some((landing, _, releases, recaptures))) => {
+                        let pinned = f64::from_bits(landing);
+                        assert!(
+                            (r.landing_mm - pinned).abs() < 0.05,
+                            "config {ci}, command {k}: analytic Jacobian {} mm, pinned {pinned} mm",
+                            r.landing_mm
+                        );
+                        assert_eq!((r.releases, r.recaptures), (releases, recaptures));
+                    }
+                    (got, want) => panic!("config {ci}, command {k}: {got:?} against {want:?}"),
+                }
+            }
             seen += 1;
         }
     }

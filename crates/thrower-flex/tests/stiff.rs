@@ -6,8 +6,8 @@
 
 use gfi_ode::StiffnessMode;
 use thrower_flex::{
-    ACTION_DIM, AnyFlexThrower, FlexConfig, FlexError, FlexThrower, Integrator, MAX_SEGMENTS,
-    SUPPORTED_SEGMENTS, Variant,
+    ACTION_DIM, AnyFlexThrower, FlexConfig, FlexError, FlexThrower, Integrator, JacobianKind,
+    MAX_SEGMENTS, SUPPORTED_SEGMENTS, Variant,
 };
 
 fn limits() -> [f64; 2] {
@@ -63,6 +63,48 @@ fn the_stiff_landing_converges_in_tolerance() {
     let tight = landing(config(16, Variant::C2k, Integrator::Radau5, 1e-9), &a);
     let loose = landing(config(16, Variant::C2k, Integrator::Radau5, 1e-4), &a);
     assert!((tight - loose).abs() < 1.0, "tight {tight} mm, loose {loose} mm");
+}
+
+#[test]
+fn the_analytic_and_the_finite_difference_jacobian_land_together() {
+    // The Jacobian only steers the simplified Newton iteration: the landings of the two agree
+    // far below a millimetre (measured: ≤ 1.1e-2 mm, N = 32 ramp; ≤ 1.5e-4 mm
+    // on the others), on every variant, with a cup with walls
+    // (the sliding phase keeps finite differences) and with a ball of radius 1 cm (seated off
+    // the tip, finite differences too), and the analytic one saves right-hand sides.
+    let cases = [
+        (3, Variant::P, 0.0, 0.0),
+        (6, Variant::C, 0.0, 0.0),
+        (8, Variant::C2k, 0.0, 0.0),
+        (16, Variant::C2k, 0.0, 0.0),
+        (32, Variant::C2k, 0.0, 0.0),
+        (12, Variant::P, 0.02, 0.0),
+        (12, Variant::C2k, 0.02, 0.01),
+    ];
+    for (n, variant, depth, ball_radius) in cases {
+        for (name, a) in [("ramp", ramp(0.6)), ("whip", whip())] {
+            let mut c = config(n, variant, Integrator::Radau5, 1e-5);
+            c.cup.depth = depth;
+            c.cup.ball_radius = ball_radius;
+            c.horizon = 3.0;
+            let mut fd = c.clone();
+            fd.jacobian = JacobianKind::FiniteDifference;
+            let an = AnyFlexThrower::new(c).unwrap().throw(&a).unwrap();
+            let fd = AnyFlexThrower::new(fd).unwrap().throw(&a).unwrap();
+            assert!(
+                (an.landing_mm - fd.landing_mm).abs() < 0.05,
+                "N = {n} {variant:?} depth {depth} {name}: analytic {} mm, finite differences {} mm",
+                an.landing_mm,
+                fd.landing_mm
+            );
+            assert_eq!(
+                (an.releases, an.recaptures, an.lifts, an.reseats),
+                (fd.releases, fd.recaptures, fd.lifts, fd.reseats),
+                "N = {n} {variant:?} depth {depth} {name}"
+            );
+            assert!(an.stats.rhs_evals < fd.stats.rhs_evals, "N = {n} {variant:?} {name}");
+        }
+    }
 }
 
 #[test]
