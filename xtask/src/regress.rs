@@ -95,9 +95,11 @@ fn sim2real_summary() -> Option<Value> {
         return None;
     }
     let mut results = read_json(&out.join("results.json"))?;
-    // Everything but wall times: every reality's runs (both arms' evaluations, every round's
+    // Everything but wall times and paths: every reality's runs (both arms' evaluations, every round's
     // calibrations, residual models and executed throws) and the verdict.
     strip_key(&mut results, "sim_seconds");
+    // The realities' command lines hold the checkout's absolute path.
+    strip_key(&mut results, "command");
     Some(results)
 }
 
