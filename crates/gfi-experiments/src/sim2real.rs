@@ -1200,6 +1200,26 @@ fn predicted_misses<P: Plant<1, ACTION_DIM>>(
     out
 }
 
+/// A simulated learner on its own stream that starts from a copy of the real table: every
+/// real entry recorded as a seed, failures included.
+fn simulated_learner(
+    practice: &Learner<1, ACTION_DIM>,
+    stream_index: u64,
+    bounds: ActionBounds,
+) -> Result<Learner<1, ACTION_DIM>, ExperimentError> {
+    let mut sc = practice.config().clone();
+    sc.stream_index = stream_index;
+    let mut sim = Learner::<1, ACTION_DIM>::new(sc, bounds)?;
+    for e in practice.table().entries() {
+        let outcome = match e.result {
+            Some(r) => Ok(Outcome { result: r, effort: e.effort }),
+            None => Err(PlantFailure { reason: "failed on reality".into() }),
+        };
+        sim.record_seed(e.action, outcome)?;
+    }
+    Ok(sim)
+}
+
 /// Our recipe's state carried from round to round.
 struct OursState {
     structure: structural::Structure,
@@ -1258,16 +1278,7 @@ fn ours_round(
         state.residual.as_ref().map(|m| ResidualSummary { points: m.len(), hyper: m.hyper() });
     let mut corrected = CorrectedPlant { model: plant, residual: state.residual.as_ref() };
     let lookup_misses = predicted_misses(practice, &mut corrected, start);
-    let mut sc = practice.config().clone();
-    sc.stream_index = stream_index;
-    let mut sim = Learner::<1, ACTION_DIM>::new(sc, corrected.bounds())?;
-    for e in practice.table().entries() {
-        let outcome = match e.result {
-            Some(r) => Ok(Outcome { result: r, effort: e.effort }),
-            None => Err(PlantFailure { reason: "failed on reality".into() }),
-        };
-        sim.record_seed(e.action, outcome)?;
-    }
+    let mut sim = simulated_learner(practice, stream_index, corrected.bounds())?;
     let base = sim.iteration() as usize;
     let t0 = std::time::Instant::now();
     sim.run(&mut corrected, cfg.sim_trials)?;
@@ -1324,16 +1335,7 @@ fn paper_round(
     let table_error_model_cm = mean(
         throws.iter().filter_map(|(a, r)| sim_plant.landing(a).map(|m| ((r - m) / 10.0).abs())),
     );
-    let mut sc = practice.config().clone();
-    sc.stream_index = stream_index;
-    let mut sim = Learner::<1, ACTION_DIM>::new(sc, sim_plant.bounds())?;
-    for e in practice.table().entries() {
-        let outcome = match e.result {
-            Some(r) => Ok(Outcome { result: r, effort: e.effort }),
-            None => Err(PlantFailure { reason: "failed on reality".into() }),
-        };
-        sim.record_seed(e.action, outcome)?;
-    }
+    let mut sim = simulated_learner(practice, stream_index, sim_plant.bounds())?;
     let base = sim.iteration();
     let t0 = std::time::Instant::now();
     sim.run(&mut sim_plant, cfg.sim_trials)?;
